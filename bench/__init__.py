@@ -1,0 +1,1 @@
+"""Benchmarks (`make bench`): print speed and accuracy figures; not part of the tests."""

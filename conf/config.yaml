@@ -1,0 +1,18 @@
+# Hydra root config. `params.yaml` is its composition (python -m pipeline.config);
+# DVC recomposes it on `dvc exp run -S key=value` / `-S group=option`.
+defaults:
+  - data: default
+  - ingest: default
+  - fusion: default
+  - reference: default
+  - sim: default
+  - agent: td7
+  - train: default
+  - evaluate: default
+  - _self_
+  - experiment: null
+
+seed: 0
+# Tremor cases trained and evaluated, one stage instance each: tremor axes joined by '-'
+# (SFE, SAA, SEIR, EFE; model-facts §4 lists the 15 combinations). experiment=paper runs all 15.
+cases: [EFE]

@@ -1,0 +1,3 @@
+defaults:
+  - exo: paper
+  - _self_

@@ -1,0 +1,1 @@
+"""tremor-exo: IMU recordings -> reference trajectories -> simulated tremor + exoskeleton -> TD7 controller -> evaluation."""

@@ -1,0 +1,110 @@
+"""Configuration: ``conf/`` (Hydra) composes into ``params.yaml``; stages read typed sections of it.
+
+DVC recomposes ``params.yaml`` from ``conf/`` on ``dvc exp run -S key=value``; ``dvc repro`` reads
+the committed ``params.yaml`` as it is. ``python -m pipeline.config`` rewrites it from ``conf/`` (and
+``--check`` fails if it is stale).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+from omegaconf import OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from pipeline.errors import ConfigError
+
+ROOT = Path(__file__).resolve().parents[1]
+CONF_DIR = ROOT / "conf"
+PARAMS_FILE = ROOT / "params.yaml"
+
+T = TypeVar("T")
+
+
+def compose(overrides: list[str] | None = None, conf_dir: Path = CONF_DIR) -> dict[str, Any]:
+    """Compose ``conf/config.yaml`` with Hydra overrides, as DVC does, into a plain dict."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+
+    with initialize_config_dir(config_dir=str(conf_dir), version_base=None):
+        cfg = hydra_compose(config_name="config", overrides=list(overrides or []))
+    return OmegaConf.to_container(cfg, resolve=True)  # type: ignore[return-value]
+
+
+def load_params(path: str | Path = PARAMS_FILE) -> dict[str, Any]:
+    """The whole ``params.yaml`` as a dict."""
+    path = Path(path)
+    if not path.exists():
+        raise ConfigError(path, "parameter file not found (run `python -m pipeline.config`)")
+    with path.open() as f:
+        data = yaml.safe_load(f)
+    if not isinstance(data, dict):
+        raise ConfigError(path, "expected a mapping at the top level")
+    return data
+
+
+def section(params: dict[str, Any], dotted: str, source: str | Path = PARAMS_FILE) -> Any:
+    """``params['a']['b']`` for ``dotted='a.b'``, with an error naming the missing key."""
+    node: Any = params
+    for part in dotted.split("."):
+        if not isinstance(node, dict) or part not in node:
+            raise ConfigError(source, f"missing configuration key '{dotted}'")
+        node = node[part]
+    return node
+
+
+def typed(cls: type[T], values: dict[str, Any] | None, source: str | Path = PARAMS_FILE, where: str = "") -> T:
+    """Build dataclass ``cls`` from ``values``; unknown keys and wrong types raise ConfigError.
+
+    Nested dataclass fields are filled recursively; missing keys keep their defaults.
+    """
+    try:
+        schema = OmegaConf.structured(cls)
+        merged = OmegaConf.merge(schema, values or {})
+        obj = OmegaConf.to_object(merged)
+    except OmegaConfBaseException as exc:
+        key = f"{where}.{exc.full_key}" if where and getattr(exc, "full_key", None) else (where or "")
+        msg = str(exc).splitlines()[0]
+        raise ConfigError(source, f"invalid configuration {key!s}: {msg}".replace(" :", ":")) from None
+    assert dataclasses.is_dataclass(obj)
+    return obj  # type: ignore[return-value]
+
+
+def load_typed(cls: type[T], dotted: str, path: str | Path = PARAMS_FILE) -> T:
+    """Typed section ``dotted`` of the parameter file."""
+    return typed(cls, section(load_params(path), dotted, path), path, dotted)
+
+
+def dump_params(params: dict[str, Any]) -> str:
+    header = "# Generated from conf/ by `python -m pipeline.config`; DVC rewrites it on `dvc exp run`.\n"
+    return header + yaml.safe_dump(params, sort_keys=False, default_flow_style=None, width=100)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. agent.lr=1e-4")
+    parser.add_argument("--check", action="store_true", help="fail if params.yaml differs from conf/")
+    parser.add_argument("--output", type=Path, default=PARAMS_FILE)
+    args = parser.parse_args(argv)
+    composed = compose(args.overrides)
+    if args.check:
+        current = load_params(args.output)
+        if current != composed:
+            print(f"{args.output} is out of date with conf/: run `python -m pipeline.config`", file=sys.stderr)
+            return 1
+        print(f"{args.output} matches conf/")
+        return 0
+    from pipeline.io import write_text
+
+    write_text(dump_params(composed), args.output)
+    print(f"wrote {args.output}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Evaluation: suppression metrics, paired controller comparison, tables, figures."""

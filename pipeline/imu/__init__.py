@@ -1,0 +1,1 @@
+"""IMU data: raw formats, validation, orientation fusion (EKF) and joint angles."""

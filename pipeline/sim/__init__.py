@@ -1,0 +1,1 @@
+"""Simulation: coupled arm anatomy, tremor, cable exoskeleton, gymnasium environments, baselines."""
