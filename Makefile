@@ -9,8 +9,10 @@ STAMP  := $(VENV)/.installed-stamp
 export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 export PYTHONUNBUFFERED = 1
+# dvc.yaml's commands call `python`: the virtual environment's.
+export PATH := $(CURDIR)/$(VENV)/bin:$(PATH)
 
-.PHONY: venv repro test bench bench-imu bench-env bench-agent params check-params clean-venv
+.PHONY: venv repro test bench bench-imu bench-env bench-agent params import-endrei clean-venv
 
 venv: $(STAMP)
 
@@ -41,6 +43,13 @@ bench-agent: $(STAMP)
 # Rewrite params.yaml from conf/ (DVC does this itself on `dvc exp run`).
 params: $(STAMP)
 	$(BIN)/python -m pipeline.config
+
+# The paper's eight recordings (Endrei et al. 2025) as subject raw/endrei2025; then add endrei2025
+# to data.subjects (conf/data/default.yaml) and `make params`.
+ENDREI_SRC ?= ../shared/data/endrei2025
+
+import-endrei: $(STAMP)
+	$(BIN)/python -m pipeline.imu.endrei --src $(ENDREI_SRC) --out raw/endrei2025
 
 clean-venv:
 	rm -rf $(VENV)

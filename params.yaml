@@ -1,13 +1,159 @@
 # Generated from conf/ by `python -m pipeline.config`; DVC rewrites it on `dvc exp run`.
 data:
   subjects: [virtual_01]
-ingest: {}
-fusion: {}
-reference: {}
+ingest:
+  target_rate_hz: null
+  antialias: true
+  validation:
+    max_gap_s: 0.1
+    rate_tolerance: 0.05
+    min_samples: 20
+    saturation: {min_run: 4, range_fraction: 0.999, min_acc_rail_m_s2: 19.0, min_gyr_rail_rad_s: 2.0}
+    rest: {gyro_threshold_rad_s: 0.15, min_rest_s: 0.5, acc_tolerance_m_s2: 1.0}
+    gyro_units: {max_rate_rad_s: 35.0, lowpass_hz: 2.0, min_path_deg: 10.0, ratio_limit: 7.6}
+fusion: {use_magnetometer: true, correction_rate: 25.0, gyro_noise: 0.005, bias_walk: 2.0e-05, acc_lowpass_time: 3.0,
+  acc_noise: 0.01, acc_dynamic_gain: 3.0, acc_gate: 2.0, mag_noise: 0.2, mag_norm_gate: 0.1, mag_dip_gate_deg: 5.0,
+  mag_innovation_gate_deg: 45.0, mag_reference_time: 1.0, rest_filter_time: 0.5, rest_gyro: 0.035, rest_acc: 0.3,
+  rest_rate_max: 0.1, rest_time: 0.5, rest_noise: 0.012, tilt_init_std_deg: 5.0, heading_init_std_deg: 10.0,
+  bias_init_std: 0.02}
+reference:
+  rate_hz: 40.0
+  source: auto
+  heading: auto
+  lowpass_hz: 8.0
+  calibration: {static_max_s: 1.0, static_min_s: 0.2, static_gyro_rad_s: 0.2, functional: true, max_axial_deg: 30.0,
+    outlier_deg: 10.0, drift_correction: true}
 sim:
-  exo: {}
-agent: {}
-train: {}
-evaluate: {}
+  exo:
+    name: paper
+    cables:
+    - name: elbow_front
+      anchor_body: upper_arm
+      anchor: [0.085, -0.475, 1.05]
+      attachment_body: forearm
+      attachment: [0.0902, -0.475, 0.5999]
+      f_max: 20.0
+    - name: elbow_back
+      anchor_body: upper_arm
+      anchor: [-0.065, -0.475, 1.05]
+      attachment_body: forearm
+      attachment: [-0.0598, -0.475, 0.5999]
+      f_max: 20.0
+    - name: shoulder_front_upper
+      anchor_body: torso
+      anchor: [0.15, -0.275, 1.2]
+      attachment_body: upper_arm
+      attachment: [0.085, -0.475, 1.1]
+      f_max: 40.0
+    - name: shoulder_back_upper
+      anchor_body: torso
+      anchor: [-0.15, -0.275, 1.2]
+      attachment_body: upper_arm
+      attachment: [-0.065, -0.475, 1.1]
+      f_max: 40.0
+    - name: shoulder_front_lower
+      anchor_body: torso
+      anchor: [0.15, -0.275, 1.0]
+      attachment_body: upper_arm
+      attachment: [0.085, -0.475, 1.0]
+      f_max: 40.0
+    - name: shoulder_top
+      anchor_body: torso
+      anchor: [0.01, -0.475, 1.39]
+      attachment_body: upper_arm
+      attachment: [0.01, -0.55, 1.05]
+      f_max: 40.0
+    - name: shoulder_back_lower
+      anchor_body: torso
+      anchor: [-0.15, -0.275, 1.0]
+      attachment_body: upper_arm
+      attachment: [-0.065, -0.475, 1.0]
+      f_max: 40.0
+  env:
+    tremor_axes: EFE
+    assignment: random
+    max_deviation_deg: 360.0
+    observation: {mode: paper, force_history: 3, tremor_history: 6, pose_history: 2, sensor_history: 4,
+      angle_noise_deg: 0.5, rate_noise: 0.02}
+    reward: {w_axis: 0.5, w_torque: 0.9, w_force: 0.05, w_smooth: 0.05, w_unwanted: 0.5, torque_eps: 0.05,
+      unwanted_scale: 2.5}
+  dt: 0.025
+  body: {mass: 81.5, hand_length: 0.19}
+  anatomy:
+    inertia:
+    - [0.269, 0.0, 0.0, 0.076, 0.0, 0.0, -0.014]
+    - [0.0, 0.196, 0.083, 0.0, -0.002, 0.009, 0.0]
+    - [0.0, 0.083, 0.079, 0.0, 0.0, 0.011, 0.0]
+    - [0.076, 0.0, 0.0, 0.076, 0.0, 0.0, -0.012]
+    - [0.0, -0.002, 0.0, 0.0, 0.002, 0.0, 0.0]
+    - [0.0, 0.009, 0.011, 0.0, 0.0, 0.003, 0.0]
+    - [-0.014, 0.0, 0.0, -0.012, 0.0, 0.0, 0.003]
+    damping:
+    - [0.756, 0.184, 0.02, 0.187, 0.0, 0.0, 0.0]
+    - [0.184, 0.383, 0.267, 0.0, 0.0, 0.0, 0.0]
+    - [0.02, 0.267, 0.524, 0.0, 0.0, 0.0, 0.0]
+    - [0.187, 0.0, 0.0, 0.607, 0.0, 0.0, 0.0]
+    - [0.0, 0.0, 0.0, 0.0, 0.021, 0.001, 0.008]
+    - [0.0, 0.0, 0.0, 0.0, 0.001, 0.028, -0.003]
+    - [0.0, 0.0, 0.0, 0.0, 0.008, -0.003, 0.082]
+    stiffness:
+    - [10.8, 2.626, 0.279, 2.67, 0.0, 0.0, 0.0]
+    - [2.626, 5.468, 3.821, 0.0, 0.0, 0.0, 0.0]
+    - [0.279, 3.821, 7.486, 0.0, 0.0, 0.0, 0.0]
+    - [2.67, 0.0, 0.0, 8.67, 0.0, 0.0, 0.0]
+    - [0.0, 0.0, 0.0, 0.0, 0.756, 0.018, 0.291]
+    - [0.0, 0.0, 0.0, 0.0, 0.018, 0.992, -0.099]
+    - [0.0, 0.0, 0.0, 0.0, 0.291, -0.099, 2.92]
+  tremor:
+    max_torque: [10.0, 5.0, 2.5, 5.0, 5.0, 0.5, 0.5]
+    noise_std: 0.1
+  randomisation:
+    train:
+      anatomy_scale: [0.9, 1.1]
+      precision: [0.97, 1.03]
+      shift: [0.0, 0.02]
+      f1: [4.0, 6.0]
+      f2: [8.0, 12.0]
+      amplitude: [0.1, 1.0]
+      a1_db: [-5.0, 0.0]
+      a2_db: [-20.0, -10.0]
+    test:
+      anatomy_scale: [0.875, 1.125]
+      precision: [0.96, 1.04]
+      shift: [0.0, 0.025]
+      f1: [3.75, 6.25]
+      f2: [7.5, 12.5]
+      amplitude: [0.05, 1.05]
+      a1_db: [-5.0, 0.0]
+      a2_db: [-20.0, -10.0]
+agent: {zs_dim: 256, encoder_hidden: 256, critic_hidden: 256, actor_hidden: 256, lr: 0.0003, weight_decay: 0.0,
+  discount: 0.99, target_update_interval: 250, policy_update_interval: 2, updates_per_transition: 1.0,
+  lap_alpha: 0.4, lap_min_priority: 1.0, buffer_size: 1000000, batch_size: 256, per_group_replay: false,
+  group_capacity: 250000, batch_per_group: 128, exploration_noise: 0.1, noise_type: gaussian, pink_beta: 1.0,
+  target_policy_noise: 0.2, target_noise_clip: 0.5, noise_decay: false, start_steps: 25000, use_checkpoints: true,
+  checkpoint_reset_weight: 0.9, steps_before_checkpointing: 750000, max_eps_early: 1, max_eps_late: 20}
+train:
+  steps: 120000
+  num_envs: 16
+  checkpoint_every: 20000
+  log_every: 4000
+  threads: 1
+  device: auto
+  subjects: []
+  reference_dir: processed/reference
+  ranges: train
+evaluate:
+  episodes_per_recording: 2
+  controllers: [td7, none, oracle, classical]
+  seed: 10000
+  ranges: test
+  tremor_band_hz: [3.0, 13.0]
+  voluntary_cutoff_hz: 2.0
+  welch_segment: 128
+  plot_episode: 0
+  gif_frames: 80
+  gif_width: 240
+  gif_height: 180
+  gif_fps: 20
 seed: 0
 cases: [EFE]

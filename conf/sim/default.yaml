@@ -1,3 +1,63 @@
 defaults:
   - exo: paper
+  - env: default
   - _self_
+
+# Physics of the arm-tremor-exoskeleton simulation (model-facts §1-4); typed: pipeline.sim.physics.
+dt: 0.025  # s, control and simulation step (40 Hz)
+
+body:
+  mass: 81.5  # kg; segment masses are Plagenhoef's fractions of it (URDF only)
+  hand_length: 0.19  # m, wrist to fingertip (assumed; not in the paper)
+
+# I q'' + D q' + K q = tau (Davidson & Charles 2017), joints [SFE, SAA, SEIR, EFE, FPS, WFE, WRUD]
+anatomy:
+  inertia:  # kg m^2
+    - [0.269, 0.0, 0.0, 0.076, 0.0, 0.0, -0.014]
+    - [0.0, 0.196, 0.083, 0.0, -0.002, 0.009, 0.0]
+    - [0.0, 0.083, 0.079, 0.0, 0.0, 0.011, 0.0]
+    - [0.076, 0.0, 0.0, 0.076, 0.0, 0.0, -0.012]
+    - [0.0, -0.002, 0.0, 0.0, 0.002, 0.0, 0.0]
+    - [0.0, 0.009, 0.011, 0.0, 0.0, 0.003, 0.0]
+    - [-0.014, 0.0, 0.0, -0.012, 0.0, 0.0, 0.003]
+  damping:  # N m s/rad
+    - [0.756, 0.184, 0.020, 0.187, 0.0, 0.0, 0.0]
+    - [0.184, 0.383, 0.267, 0.0, 0.0, 0.0, 0.0]
+    - [0.020, 0.267, 0.524, 0.0, 0.0, 0.0, 0.0]
+    - [0.187, 0.0, 0.0, 0.607, 0.0, 0.0, 0.0]
+    - [0.0, 0.0, 0.0, 0.0, 0.021, 0.001, 0.008]
+    - [0.0, 0.0, 0.0, 0.0, 0.001, 0.028, -0.003]
+    - [0.0, 0.0, 0.0, 0.0, 0.008, -0.003, 0.082]
+  stiffness:  # N m/rad
+    - [10.80, 2.626, 0.279, 2.670, 0.0, 0.0, 0.0]
+    - [2.626, 5.468, 3.821, 0.0, 0.0, 0.0, 0.0]
+    - [0.279, 3.821, 7.486, 0.0, 0.0, 0.0, 0.0]
+    - [2.670, 0.0, 0.0, 8.670, 0.0, 0.0, 0.0]
+    - [0.0, 0.0, 0.0, 0.0, 0.756, 0.018, 0.291]
+    - [0.0, 0.0, 0.0, 0.0, 0.018, 0.992, -0.099]
+    - [0.0, 0.0, 0.0, 0.0, 0.291, -0.099, 2.920]
+
+tremor:
+  max_torque: [10.0, 5.0, 2.5, 5.0, 5.0, 0.5, 0.5]  # N m per axis, the peak at amplitude 1
+  noise_std: 0.1  # white noise std relative to the RMS of the two harmonics
+
+# Per-episode [low, high] ranges (model-facts §4); shift is |shift| per axis (m), random sign.
+randomisation:
+  train:
+    anatomy_scale: [0.9, 1.1]
+    precision: [0.97, 1.03]
+    shift: [0.0, 0.02]
+    f1: [4.0, 6.0]
+    f2: [8.0, 12.0]
+    amplitude: [0.1, 1.0]
+    a1_db: [-5.0, 0.0]
+    a2_db: [-20.0, -10.0]
+  test:
+    anatomy_scale: [0.875, 1.125]
+    precision: [0.96, 1.04]
+    shift: [0.0, 0.025]
+    f1: [3.75, 6.25]
+    f2: [7.5, 12.5]
+    amplitude: [0.05, 1.05]
+    a1_db: [-5.0, 0.0]
+    a2_db: [-20.0, -10.0]

@@ -1,1 +1,22 @@
-"""Learning: TD7 (SALE encoder, LAP replay) with the paper's changes; exploration noise."""
+"""Learning: TD7 (SALE encoder, LAP replay, policy checkpoints) with Endrei et al.'s changes.
+
+Public API::
+
+    from pipeline.agent import TD7Config, TD7, Trainer, evaluate
+    cfg = TD7Config.from_dict(params["agent"])           # or load_typed(TD7Config, "agent")
+    agent = TD7(obs_dim, action_dim, cfg, n_groups=8, device="cpu", seed=0, total_env_steps=budget)
+    trainer = Trainer(vector_env, agent, seed=0, group_fn=lambda info: info.get("group"))
+    trainer.run(num_vector_steps, callback)              # EpisodeEnd / Trained / Checkpointed events
+    state = trainer.state_dict(); trainer.load_state_dict(state)   # resume bit-for-bit (CPU)
+    modules = agent.export_modules()                     # {"encoder", "actor", "policy"} for TorchScript
+
+Modules: config (TD7Config), networks (SALE encoder, twin critic, actor), replay (grouped LAP),
+noise (Gaussian / pink, schedules), td7 (the agent), checkpointing (min-return assessment),
+loop (Trainer over a SAME_STEP-autoreset VectorEnv, evaluate).
+"""
+
+from pipeline.agent.config import TD7Config
+from pipeline.agent.loop import Checkpointed, EpisodeEnd, Trained, Trainer, evaluate
+from pipeline.agent.td7 import TD7
+
+__all__ = ["TD7Config", "TD7", "Trainer", "evaluate", "EpisodeEnd", "Trained", "Checkpointed"]

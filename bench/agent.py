@@ -1,0 +1,127 @@
+"""TD7 gradient updates per second, and the exported controller's latency (`python -m bench.agent`).
+
+Sizes: original TD7 (256 wide, batch 256, one buffer) and the paper's (zs/encoder 300, critic 320,
+actor 300, 8 movement sub-buffers × 128), observation 80 and action 7 as in the exoskeleton
+environment, replay filled with 100k random transitions. Each figure: ``--repeats`` timings of
+``--updates`` updates after a warm-up; best and median are printed (the machine may be shared:
+the median is the honest figure, the best the least disturbed one). Reference (original TD7 code,
+this machine): 20 updates/s with 1 thread, 31 with 2, at the original sizes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+import torch
+
+from bench.td7_unfused import UnfusedTD7
+from pipeline.agent import TD7, TD7Config
+
+OBS_DIM, ACTION_DIM = 80, 7
+SIZES = {
+    "original (256, batch 256)": dict(cfg={}, n_groups=1),
+    "paper (300/320, 8 × 128)": dict(
+        cfg=dict(zs_dim=300, encoder_hidden=300, critic_hidden=320, actor_hidden=300, weight_decay=1e-7,
+                 per_group_replay=True, group_capacity=250_000, batch_per_group=128),
+        n_groups=8,
+    ),
+}
+
+
+def make_agent(cfg: dict, n_groups: int, fill: int, device: str) -> TD7:
+    agent = TD7(OBS_DIM, ACTION_DIM, TD7Config(**cfg), n_groups=n_groups, device=device, seed=0)
+    rng = np.random.default_rng(0)
+    chunk = 1000
+    for start in range(0, fill, chunk):
+        group = np.arange(start, start + chunk) % n_groups
+        obs = rng.standard_normal((chunk, OBS_DIM), dtype=np.float32)
+        agent.store(group, obs, rng.uniform(-1, 1, (chunk, ACTION_DIM)), rng.standard_normal(chunk),
+                    obs + 0.01 * rng.standard_normal((chunk, OBS_DIM), dtype=np.float32), rng.random(chunk) < 0.01)
+    return agent
+
+
+def make_unfused(fill: int) -> UnfusedTD7:
+    rng = np.random.default_rng(0)
+    base = UnfusedTD7(OBS_DIM, ACTION_DIM)
+    obs = rng.standard_normal((fill, OBS_DIM), dtype=np.float32)
+    base.fill(obs, rng.uniform(-1, 1, (fill, ACTION_DIM)), rng.standard_normal(fill),
+              obs + 0.01 * rng.standard_normal((fill, OBS_DIM), dtype=np.float32), rng.random(fill) < 0.01)
+    return base
+
+
+def _rate(agent, updates: int, sync) -> float:
+    t0 = time.perf_counter()
+    for _ in range(updates):
+        agent.train_step()
+    sync()
+    return updates / (time.perf_counter() - t0)
+
+
+def updates_per_second(agents: list, updates: int, repeats: int, warmup: int, device: str = "cpu") -> list[list[float]]:
+    """Rates of each agent, timed in turn within every repeat (so that load drifts hit all alike)."""
+    sync = torch.cuda.synchronize if device == "cuda" else (lambda: None)
+    for agent in agents:
+        for _ in range(warmup):
+            agent.train_step()
+    sync()
+    rates: list[list[float]] = [[] for _ in agents]
+    for _ in range(repeats):
+        for k, agent in enumerate(agents):
+            rates[k].append(_rate(agent, updates, sync))
+    return rates
+
+
+def policy_latency_ms(agent: TD7, repeats: int = 2000) -> tuple[float, float]:
+    """Median and 99th percentile latency of one TorchScript control step (batch 1) in ms."""
+    policy = torch.jit.script(agent.export_modules()["policy"])
+    obs = torch.randn(1, OBS_DIM)
+    times = []
+    with torch.no_grad():
+        for _ in range(100):
+            policy(obs)
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            policy(obs)
+            times.append((time.perf_counter() - t0) * 1e3)
+    return float(np.median(times)), float(np.percentile(times, 99))
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--updates", type=int, default=50)
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--warmup", type=int, default=10)
+    parser.add_argument("--fill", type=int, default=100_000)
+    parser.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
+    parser.add_argument("--no-baseline", action="store_true", help="skip the unfused baseline")
+    parser.add_argument("--sizes", nargs="+", default=list(SIZES), choices=list(SIZES))
+    args = parser.parse_args(argv)
+    print(f"device {args.device}; {args.repeats} × {args.updates} updates after {args.warmup} warm-up")
+    for name in args.sizes:
+        agents = [make_agent(SIZES[name]["cfg"], SIZES[name]["n_groups"], args.fill, args.device)]
+        labels = [name]
+        if name.startswith("original") and args.device == "cpu" and not args.no_baseline:
+            agents.append(make_unfused(args.fill))
+            labels.append("  unfused baseline (same sizes)")
+        for threads in args.threads:
+            torch.set_num_threads(threads)
+            rates = updates_per_second(agents, args.updates, args.repeats, args.warmup, args.device)
+            for label, r in zip(labels, rates):
+                print(f"{label:32s} threads {threads}: {statistics.median(r):6.1f} updates/s median, "
+                      f"{max(r):6.1f} best", flush=True)
+            if len(rates) == 2:
+                ratios = [a / b for a, b in zip(*rates)]
+                print(f"{'  speed-up over baseline':32s} threads {threads}: {statistics.median(ratios):.2f}× median "
+                      f"(paired repeats)", flush=True)
+    torch.set_num_threads(1)
+    med, p99 = policy_latency_ms(make_agent({}, 1, 1000, "cpu"))
+    print(f"exported controller (TorchScript, 1 thread, batch 1): {med:.3f} ms median, {p99:.3f} ms p99 "
+          f"(budget 25 ms at 40 Hz)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,21 @@
+# The environment (pipeline/sim/vector_env.py EnvConfig; layouts in pipeline/sim/observation.py,
+# reward terms in pipeline/sim/reward.py).
+tremor_axes: EFE          # default tremor case: axes of [SFE, SAA, SEIR, EFE, FPS, WFE, WRUD] joined by '-'
+assignment: random        # recordings → envs: random (training) | cyclic | fixed (evaluation)
+max_deviation_deg: 360.0  # guard: a deviation beyond this (or non-finite) ends the episode (terminated)
+observation:
+  mode: paper             # paper | sensor
+  force_history: 3        # samples of delivered cable force
+  tremor_history: 6       # samples of tremor torque (paper mode; the paper's 80-value layout uses 3)
+  pose_history: 2         # poses of cable lengths and joint positions (paper mode)
+  sensor_history: 4       # samples of measured joint angles and rates (sensor mode)
+  angle_noise_deg: 0.5    # 1σ IMU joint-angle noise, deg
+  rate_noise: 0.02        # 1σ IMU joint-rate noise, rad/s
+reward:                   # the paper's weights (eq. 12)
+  w_axis: 0.5
+  w_torque: 0.9
+  w_force: 0.05
+  w_smooth: 0.05
+  w_unwanted: 0.5
+  torque_eps: 0.05        # ε of r_torque, fraction of the axis's maximum tremor torque
+  unwanted_scale: 2.5     # N·m of torque on non-tremor axes that costs (1 − 1/e) of w_unwanted

@@ -1,0 +1,78 @@
+"""Controllers under evaluation: a trained ``controller.pt`` wrapped as a Controller, and the baselines.
+
+A Controller (``pipeline.sim.baselines``) has ``reset(num_envs, seed)`` and
+``act(obs, env) -> actions [N, 7] in [-1, 1]``. The trained controller outputs forces in N; the
+wrapper maps them back to the environment's action space, a = 2·F/F_max − 1.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pipeline.errors import PipelineError
+
+CONTROLLER_FILE = "controller.pt"
+
+
+class ModelError(PipelineError):
+    """A trained model that is missing, unreadable or does not fit the environment."""
+
+
+def model_path(models_dir: str | Path, case: str) -> Path:
+    """``models/<case>/controller.pt``; ModelError naming it if the case was not trained."""
+    path = Path(models_dir) / case / CONTROLLER_FILE
+    if not path.exists():
+        raise ModelError(path, f"no trained controller for case {case!r} (was train@{case} run?)")
+    return path
+
+
+class TorchScriptController:
+    """A ``controller.pt`` (observation [N, obs_dim] → forces [N, 7] in N) as a Controller.
+
+    ``obs_dim`` and ``f_max`` (N per actuator) are the environment's; a model that expects another
+    observation size or drives another number of actuators raises ModelError naming the file.
+    """
+
+    def __init__(self, path: str | Path, obs_dim: int, f_max: np.ndarray):
+        import warnings
+
+        import torch
+
+        self.path = Path(path)
+        self.f_max = np.asarray(f_max, dtype=np.float64)
+        extra = {"meta.json": ""}
+        try:
+            with warnings.catch_warnings():  # torch 2.13 deprecates TorchScript loading; the format is the contract
+                warnings.simplefilter("ignore", DeprecationWarning)
+                self.module = torch.jit.load(str(self.path), map_location="cpu", _extra_files=extra)
+        except Exception as exc:  # torch raises RuntimeError/ValueError for a corrupt archive
+            raise ModelError(self.path, f"cannot load TorchScript controller: {str(exc).splitlines()[0]}") from None
+        self.meta: dict[str, Any] = json.loads(extra["meta.json"]) if extra["meta.json"] else {}
+        model_obs = self.meta.get("obs_dim")
+        if model_obs is not None and int(model_obs) != int(obs_dim):
+            raise ModelError(self.path, f"model expects observations of size {model_obs}, the environment gives {obs_dim} "
+                                        f"(observation mode {self.meta.get('obs_mode', '?')!r}; retrain or change sim config)")
+        try:
+            with torch.no_grad():
+                out = self.module(torch.zeros(1, int(obs_dim)))
+        except Exception as exc:
+            raise ModelError(self.path, f"model does not accept observations of size {obs_dim}: "
+                                        f"{str(exc).splitlines()[0]}") from None
+        if tuple(out.shape) != (1, self.f_max.size):
+            raise ModelError(self.path, f"model outputs shape {tuple(out.shape)[1:]}, expected ({self.f_max.size},) forces")
+        model_fmax = self.meta.get("f_max_N")
+        if model_fmax is not None and not np.allclose(model_fmax, self.f_max):
+            raise ModelError(self.path, f"model's actuator limits {model_fmax} N differ from the environment's {self.f_max.tolist()} N")
+        self._torch = torch
+
+    def reset(self, num_envs: int, seed: int | None = None) -> None:
+        """Stateless policy: nothing to reset."""
+
+    def act(self, obs: np.ndarray, env: Any = None) -> np.ndarray:
+        with self._torch.no_grad():
+            forces = self.module(self._torch.as_tensor(np.asarray(obs, dtype=np.float32))).numpy()
+        return np.clip(2.0 * forces / self.f_max - 1.0, -1.0, 1.0)

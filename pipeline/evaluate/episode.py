@@ -1,0 +1,146 @@
+"""One evaluated episode's arrays, its scalar metrics, and their distribution over episodes."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pandas as pd
+
+from pipeline.arm import JOINTS
+from pipeline.evaluate import metrics as M
+from pipeline.evaluate.config import EvaluateConfig
+
+ACTUATORS = tuple(f"a{i}" for i in range(1, 8))
+#: Episodes shorter than this (steps) get no spectral metrics (a controller that diverged at once).
+MIN_STEPS = 16
+
+
+@dataclasses.dataclass
+class Episode:
+    """Per-step arrays of one controller on one reference recording, time along axis 0.
+
+    Angles rad, torques N·m (about the joints of ``pipeline.arm.JOINTS``), forces N, positions m in
+    the torso frame. ``*_free``: the twin run with zero exoskeleton force and the same tremor.
+    """
+
+    controller: str
+    case: str
+    episode: int  # index of the evaluation round (seed = cfg.seed + episode)
+    recording: str
+    movement: str
+    dt: float  # s per step
+    diverged: bool  # the environment ended it early: the deviation left the plausible range
+    tremor_mask: np.ndarray  # [7] bool
+    tremor_torque: np.ndarray  # [T, 7]
+    exo_torque: np.ndarray  # [T, 7]
+    deviation: np.ndarray  # [T, 7] q − q_ref
+    deviation_free: np.ndarray  # [T, 7]
+    q_ref: np.ndarray  # [T, 7]
+    forces: np.ndarray  # [T, 7] delivered cable forces
+    hand_pos: np.ndarray  # [T, 3]
+    hand_pos_free: np.ndarray  # [T, 3]
+    hand_ref: np.ndarray  # [T, 3] hand position on the reference trajectory
+
+    @property
+    def steps(self) -> int:
+        return int(self.deviation.shape[0])
+
+    @property
+    def tremor_joints(self) -> list[str]:
+        return [j for j, m in zip(JOINTS, self.tremor_mask) if m]
+
+
+#: Metric columns where a lower value is better (all others: higher is better).
+LOWER_IS_BETTER_PREFIXES = ("voluntary_deviation", "off_axis_torque", "force_", "power_change_db", "hand_tremor_rms")
+
+
+def lower_is_better(column: str) -> bool:
+    return column.startswith(LOWER_IS_BETTER_PREFIXES)
+
+
+def episode_metrics(ep: Episode, cfg: EvaluateConfig) -> dict[str, object]:
+    """Flat dict of one episode's metrics (scalars; per-joint / per-actuator values as suffixed keys).
+
+    Definitions and units: ``pipeline.evaluate.metrics`` and docs/metrics.md.
+    """
+    fs = 1.0 / ep.dt
+    band = tuple(cfg.tremor_band_hz)
+    mask = np.asarray(ep.tremor_mask, dtype=bool)
+    row: dict[str, object] = {"controller": ep.controller, "case": ep.case, "episode": ep.episode,
+                              "recording": ep.recording, "movement": ep.movement, "steps": ep.steps,
+                              "diverged": ep.diverged}
+    if ep.steps < MIN_STEPS:  # diverged at once: nothing to measure; counted by ``diverged``
+        return row
+
+    p_ctrl = M.band_power(ep.deviation, fs, band, cfg.welch_segment)
+    p_free = M.band_power(ep.deviation_free, fs, band, cfg.welch_segment)
+    pct, db = M.power_reduction(p_ctrl, p_free)
+    for j in np.flatnonzero(mask):
+        row[f"power_reduction_pct_{JOINTS[j]}"] = float(pct[j])
+        row[f"power_change_db_{JOINTS[j]}"] = float(db[j])
+    row["power_reduction_pct"] = float(np.nanmean(pct[mask])) if mask.any() else float("nan")
+
+    row["hand_tremor_reduction_pct"] = M.hand_tremor_reduction(ep.hand_pos, ep.hand_pos_free, fs, band)
+    row["hand_tremor_rms_mm"] = M.hand_tremor_rms_mm(ep.hand_pos, fs, band)
+    row["hand_tremor_rms_free_mm"] = M.hand_tremor_rms_mm(ep.hand_pos_free, fs, band)
+
+    vol = M.voluntary_deviation_deg(ep.deviation, fs, cfg.voluntary_cutoff_hz)
+    vol_free = M.voluntary_deviation_deg(ep.deviation_free, fs, cfg.voluntary_cutoff_hz)
+    row["voluntary_deviation_deg"] = float(vol.max())
+    row["voluntary_deviation_free_deg"] = float(vol_free.max())
+    for j, name in enumerate(JOINTS):
+        row[f"voluntary_deviation_deg_{name}"] = float(vol[j])
+
+    off = M.off_axis_torque(ep.exo_torque, mask)
+    row["off_axis_torque_mean_nm"] = off["mean"]
+    row["off_axis_torque_peak_nm"] = off["peak"]
+
+    eff = M.effort(ep.forces)
+    row["force_mean_n"] = float(eff["mean"].mean())
+    row["force_peak_n"] = float(eff["peak"].max())
+    row["force_jerk_n"] = float(eff["jerk"].mean())
+    for a, name in enumerate(ACTUATORS):
+        row[f"force_mean_n_{name}"] = float(eff["mean"][a])
+        row[f"force_peak_n_{name}"] = float(eff["peak"][a])
+        row[f"force_jerk_n_{name}"] = float(eff["jerk"][a])
+
+    paper = M.paper_metrics(ep.tremor_torque, ep.exo_torque, ep.deviation, ep.deviation_free,
+                            ep.hand_pos, ep.hand_pos_free, ep.hand_ref, mask)
+    row["paper_torque_reduced_pct"] = paper["torque_reduced_pct"]
+    row["paper_hand_reduced_pct"] = paper["hand_reduced_pct"]
+    row["paper_hand_mean_reduction_pct"] = paper["hand_mean_reduction_pct"]
+    for j, value in zip(ep.tremor_joints, paper["joint_angle_reduction_pct"]):  # type: ignore[arg-type]
+        row[f"paper_angle_reduction_pct_{j}"] = float(value)
+    return row
+
+
+#: Columns summarised as distributions in metrics/<case>.json (the rest stay in episodes.csv).
+SUMMARY_PREFIXES = ("power_reduction_pct", "power_change_db", "hand_tremor", "voluntary_deviation_deg",
+                    "voluntary_deviation_free_deg", "off_axis_torque", "force_mean_n", "force_peak_n",
+                    "force_jerk_n", "paper_")
+
+
+def summarise(rows: pd.DataFrame) -> dict[str, dict[str, object]]:
+    """Per controller: each metric column's distribution over episodes (``metrics.distribution``).
+
+    The paper's metrics are also given as their plain mean over episodes (``paper`` block), the way
+    the paper reports them.
+    """
+    out: dict[str, dict[str, object]] = {}
+    for controller, group in rows.groupby("controller", sort=False):
+        block: dict[str, object] = {"episodes": int(len(group)),
+                                    "diverged_pct": float(100.0 * group["diverged"].astype(bool).mean())}
+        for col in group.columns:
+            if not col.startswith(SUMMARY_PREFIXES) or col.startswith("paper_"):
+                continue
+            if "_n_a" in col:  # per-actuator effort: mean only, as a list below
+                continue
+            block[col] = M.distribution(group[col].to_numpy(float), higher_is_better=not lower_is_better(col))
+        for kind in ("mean", "peak", "jerk"):
+            cols = [f"force_{kind}_n_{a}" for a in ACTUATORS if f"force_{kind}_n_{a}" in group]
+            block[f"force_{kind}_n_per_actuator"] = [float(group[c].mean()) for c in cols]
+        block["paper"] = {col.removeprefix("paper_"): float(np.nanmean(group[col].to_numpy(float)))
+                          for col in group.columns if col.startswith("paper_") and group[col].notna().any()}
+        out[str(controller)] = block
+    return out

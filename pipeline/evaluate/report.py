@@ -1,0 +1,299 @@
+"""The evaluation report: Markdown tables beside the paper's figures, and PNG figures (matplotlib, Agg).
+
+Inputs are what the evaluate stage wrote per case: ``metrics/<case>.json`` (distributions per
+controller), ``evaluation/<case>/episodes.csv`` (one row per controller × episode × recording) and
+``plots/<case>/<controller>.csv`` (one episode's per-step series).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from pipeline.arm import JOINTS  # noqa: E402
+
+#: Endrei et al. 2025, the authors' logs (model-facts §7): their metrics, their way.
+PAPER_PUBLISHED: dict[str, dict[str, Any]] = {
+    "EFE": {"torque_reduced_pct": 99.5, "hand_reduced_pct": 65.4, "hand_mean_reduction_pct": 80.1,
+            "angle": {"EFE": 74.2}},
+    "SAA": {"torque_reduced_pct": 57.0, "hand_reduced_pct": 19.5, "hand_mean_reduction_pct": 31.7,
+            "angle": {"SAA": 33.1}},
+    "SEIR": {"torque_reduced_pct": 83.3, "hand_reduced_pct": 9.6, "hand_mean_reduction_pct": 34.6,
+             "angle": {"SEIR": 28.8}},
+    "SFE": {"torque_reduced_pct": 79.1, "hand_reduced_pct": 11.5, "hand_mean_reduction_pct": 32.8,
+            "angle": {"SFE": 24.3}},
+    "SAA-EFE": {"torque_reduced_pct": 99.4, "hand_reduced_pct": 88.1, "hand_mean_reduction_pct": 58.5,
+                "angle": {"SAA": 33.5, "EFE": 80.3}},
+    "SFE-SAA-SEIR-EFE": {"torque_reduced_pct": 98.8, "hand_reduced_pct": 59.4, "hand_mean_reduction_pct": 47.5,
+                         "angle": {"SFE": 15.5, "SAA": 14.2, "SEIR": 13.9, "EFE": 45.6}},
+}
+
+CONTROLLER_LABEL = {"td7": "TD7 (ours)", "none": "no exoskeleton", "oracle": "oracle (privileged)",
+                    "classical": "classical (DOB + BMFLC)"}
+COLOURS = {"td7": "tab:blue", "none": "tab:gray", "oracle": "tab:green", "classical": "tab:orange"}
+
+
+def _fmt(x: float | None, digits: int = 1) -> str:
+    return "–" if x is None or not math.isfinite(x) else f"{x:.{digits}f}"
+
+
+def _dist(d: Mapping[str, Any] | None, digits: int = 1) -> str:
+    """'median [q1, q3] (worst 5 %: w)'."""
+    if not d or not d.get("n"):
+        return "–"
+    return f"{_fmt(d['median'], digits)} [{_fmt(d['q1'], digits)}, {_fmt(d['q3'], digits)}] ({_fmt(d['worst5'], digits)})"
+
+
+def tremor_joints(case: str) -> list[str]:
+    return case.split("-")
+
+
+# --------------------------------------------------------------------------------------------
+# Tables
+# --------------------------------------------------------------------------------------------
+def honest_table(metrics: Mapping[str, Mapping[str, Any]]) -> str:
+    """Cases × controllers × the honest metrics, distributions over episodes."""
+    head = ("| case | controller | tremor-band power reduction % per axis | dB | hand tremor RMS reduction % "
+            "| voluntary deviation ° (worst joint) | off-axis torque N·m (mean) | force N (mean / peak) | jerk N "
+            "| diverged % |")
+    lines = [head, "|" + " --- |" * 10]
+    for case, m in metrics.items():
+        for ctrl, c in m["controllers"].items():
+            axes = tremor_joints(case)
+            pct = "; ".join(f"{j} {_dist(c.get(f'power_reduction_pct_{j}'))}" for j in axes)
+            db = "; ".join(f"{j} {_fmt(c.get(f'power_change_db_{j}', {}).get('median'))}" for j in axes)
+            force = f"{_fmt(c['force_mean_n']['median'])} / {_fmt(c['force_peak_n']['median'])}"
+            lines.append(f"| {case} | {CONTROLLER_LABEL.get(ctrl, ctrl)} | {pct} | {db} | {_dist(c['hand_tremor_reduction_pct'])} "
+                         f"| {_dist(c['voluntary_deviation_deg'], 2)} | {_dist(c['off_axis_torque_mean_nm'], 2)} "
+                         f"| {force} | {_fmt(c['force_jerk_n']['median'], 2)} | {_fmt(c.get('diverged_pct'))} |")
+    return "\n".join(lines)
+
+
+def paper_table(metrics: Mapping[str, Mapping[str, Any]]) -> str:
+    """The paper's own metrics, computed their way for every controller, beside the published values."""
+    lines = ["| case | source | torque reduced (% steps, any axis) | hand displacement reduced (% steps) "
+             "| mean reduction in those steps % | per-joint angle reduction % |", "|" + " --- |" * 6]
+    for case, m in metrics.items():
+        pub = PAPER_PUBLISHED.get(case)
+        if pub:
+            angles = ", ".join(f"{j} {v}" for j, v in pub["angle"].items())
+            lines.append(f"| {case} | **Endrei et al. 2025 (published)** | {pub['torque_reduced_pct']} | {pub['hand_reduced_pct']} "
+                         f"| {pub['hand_mean_reduction_pct']} | {angles} |")
+        for ctrl, c in m["controllers"].items():
+            if ctrl == "none":
+                continue
+            p = c["paper"]
+            angles = ", ".join(f"{j} {_fmt(p.get(f'angle_reduction_pct_{j}'))}" for j in tremor_joints(case))
+            lines.append(f"| {case} | {CONTROLLER_LABEL.get(ctrl, ctrl)}, the paper's way "
+                         f"| {_fmt(p.get('torque_reduced_pct'))} | {_fmt(p.get('hand_reduced_pct'))} "
+                         f"| {_fmt(p.get('hand_mean_reduction_pct'))} | {angles} |")
+    return "\n".join(lines)
+
+
+def headline_table(metrics: Mapping[str, Mapping[str, Any]]) -> str:
+    """Per case and controller: median (worst 5 %) tremor-band power reduction on each tremor axis and
+    the median worst-joint voluntary deviation; the TD7 row of the EFE case checked against the
+    project's target (≥ 70 % with ≤ 1°)."""
+    lines = ["| case | controller | tremor-band power removed, % median (worst 5 %) | voluntary deviation °, median "
+             "| target ≥ 70 % and ≤ 1° |", "|" + " --- |" * 5]
+    for case, m in metrics.items():
+        for ctrl, c in m["controllers"].items():
+            power = "; ".join(f"{j} {_fmt(c.get(f'power_reduction_pct_{j}', {}).get('median'))} "
+                              f"({_fmt(c.get(f'power_reduction_pct_{j}', {}).get('worst5'))})" for j in tremor_joints(case))
+            vol = c["voluntary_deviation_deg"].get("median")
+            target = "–"
+            if case == "EFE" and ctrl == "td7":
+                p = c.get("power_reduction_pct_EFE", {}).get("median")
+                met = p is not None and vol is not None and math.isfinite(p) and math.isfinite(vol) and p >= 70 and vol <= 1
+                target = "**met**" if met else "**not met**"
+            lines.append(f"| {case} | {CONTROLLER_LABEL.get(ctrl, ctrl)} | {power} | {_fmt(vol, 2)} | {target} |")
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# Figures
+# --------------------------------------------------------------------------------------------
+FLOOR_PCT = -100.0  # power "reductions" below this (amplification > 2×) are drawn at the floor and counted
+
+
+def _floor(ax: plt.Axes, positions: Sequence[float], data: Sequence[np.ndarray]) -> None:
+    """Keep the axis readable when a controller amplifies tremor: clip the view at FLOOR_PCT and write
+    how many episodes lie below it under each box."""
+    low = [int(np.sum(d < FLOOR_PCT)) for d in data]
+    if not any(low):
+        return
+    ax.set_ylim(FLOOR_PCT - 15.0, 105.0)
+    for x, n in zip(positions, low):
+        if n:
+            ax.annotate(f"{n}↓", (x, FLOOR_PCT - 8.0), ha="center", fontsize=6, color="tab:red")
+    ax.axhline(FLOOR_PCT, color="tab:red", lw=0.5, ls=":")
+
+
+def _box(ax: plt.Axes, data: Sequence[np.ndarray], labels: Sequence[str], colours: Sequence[str]) -> None:
+    data = [d[np.isfinite(d)] if d.size else np.array([np.nan]) for d in data]
+    parts = ax.boxplot([d if d.size else [np.nan] for d in data], patch_artist=True, showfliers=True,
+                       widths=0.6, medianprops={"color": "black"})
+    for patch, colour in zip(parts["boxes"], colours):
+        patch.set_facecolor(colour)
+        patch.set_alpha(0.6)
+    ax.set_xticks(range(1, len(labels) + 1), labels, rotation=45, ha="right", fontsize=8)
+    _floor(ax, range(1, len(labels) + 1), data)
+
+
+def figure_suppression_per_case(episodes: pd.DataFrame, path: Path, controllers: Sequence[str]) -> None:
+    """Fig. 4 analogue: tremor-band power reduction (mean over tremor axes) per case, box per controller."""
+    cases = list(dict.fromkeys(episodes["case"]))
+    ctrls = [c for c in controllers if c != "none" and c in set(episodes["controller"])]
+    fig, ax = plt.subplots(figsize=(min(16.0, 3.0 + 0.4 * len(cases) * max(1, len(ctrls))), 4.5))
+    width = 0.8 / max(1, len(ctrls))
+    clipped = []
+    for k, ctrl in enumerate(ctrls):
+        data = [episodes.loc[(episodes["case"] == case) & (episodes["controller"] == ctrl), "power_reduction_pct"]
+                .to_numpy(float) for case in cases]
+        data = [d[np.isfinite(d)] for d in data]
+        pos = np.arange(len(cases)) + (k - (len(ctrls) - 1) / 2) * width
+        parts = ax.boxplot([d if d.size else [np.nan] for d in data], positions=pos, widths=width * 0.9,
+                           patch_artist=True, showfliers=False, medianprops={"color": "black"})
+        for patch in parts["boxes"]:
+            patch.set_facecolor(COLOURS.get(ctrl, "tab:purple"))
+            patch.set_alpha(0.6)
+        clipped.append((pos, data))
+        ax.plot([], [], "s", color=COLOURS.get(ctrl, "tab:purple"), label=CONTROLLER_LABEL.get(ctrl, ctrl))
+    ax.set_xticks(range(len(cases)), cases, rotation=45, ha="right", fontsize=8)
+    for pos, data in clipped:
+        _floor(ax, pos, data)
+    ax.axhline(0.0, color="black", lw=0.5)
+    ax.set_ylabel("tremor-band power removed, %\n(mean over tremor axes)")
+    ax.set_title("Tremor suppression per case (test ranges, paired episodes)")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def figure_per_movement(episodes: pd.DataFrame, case: str, path: Path, controllers: Sequence[str]) -> None:
+    """Fig. 5 analogue: power reduction per reference movement for one case."""
+    ep = episodes[episodes["case"] == case]
+    movements = sorted(set(ep["movement"]))
+    ctrls = [c for c in controllers if c != "none" and c in set(ep["controller"])]
+    fig, axes = plt.subplots(1, max(1, len(ctrls)), figsize=(3.2 * max(1, len(ctrls)) + 1, 3.8), sharey=True, squeeze=False)
+    for ax, ctrl in zip(axes[0], ctrls):
+        data = [ep.loc[(ep["controller"] == ctrl) & (ep["movement"] == m), "power_reduction_pct"].to_numpy(float)
+                for m in movements]
+        _box(ax, data, movements, [COLOURS.get(ctrl, "tab:purple")] * len(movements))
+        ax.axhline(0.0, color="black", lw=0.5)
+        ax.set_title(CONTROLLER_LABEL.get(ctrl, ctrl), fontsize=9)
+    axes[0][0].set_ylabel("tremor-band power reduction, %")
+    fig.suptitle(f"Suppression per movement, case {case}", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def figure_trajectory(series: Mapping[str, pd.DataFrame], case: str, path: Path, controller: str = "td7") -> None:
+    """Fig. 6 analogue: (A) a tremor-axis angle with and without the exoskeleton against the
+    reference; (B–D) exoskeleton torque on joints without tremor; (E) torque on a tremor joint:
+    the tremor's and what is left with the exoskeleton."""
+    s = series.get(controller)
+    if s is None:
+        s = next(iter(series.values()))
+        controller = next(iter(series))
+    axes_t = tremor_joints(case)
+    j = axes_t[0]
+    others = [o for o in ("SFE", "SAA", "SEIR", "EFE", "FPS") if o not in axes_t][:3]
+    fig, axs = plt.subplots(2 + math.ceil(len(others) / 3), 1, figsize=(7.5, 8.0), sharex=True)
+    t = s["t_s"].to_numpy()
+    ax = axs[0]
+    ax.plot(t, s[f"{j}_ref_deg"], color="black", lw=1.2, label="reference")
+    ax.plot(t, s[f"{j}_free_deg"], color=COLOURS["none"], lw=0.8, label="tremor, no exoskeleton")
+    ax.plot(t, s[f"{j}_deg"], color=COLOURS.get(controller, "tab:blue"), lw=0.8,
+            label=f"tremor, {CONTROLLER_LABEL.get(controller, controller)}")
+    ax.set_ylabel(f"{j} angle, °")
+    ax.set_title(f"(A) trajectory, case {case}, {s['recording'].iloc[0]}", fontsize=9)
+    ax.legend(fontsize=7, loc="upper right")
+    ax = axs[1]
+    for k, o in enumerate(others):
+        ax.plot(t, s[f"exo_torque_{o}_nm"], lw=0.8, label=o)
+    ax.set_ylabel("exo torque, N·m")
+    ax.set_title("(B–D) exoskeleton torque on joints without tremor", fontsize=9)
+    ax.legend(fontsize=7, loc="upper right", ncol=3)
+    ax = axs[-1]
+    ax.plot(t, s[f"tremor_torque_{j}_nm"], color=COLOURS["none"], lw=0.8, label="tremor torque")
+    ax.plot(t, s[f"tremor_torque_{j}_nm"] + s[f"exo_torque_{j}_nm"], color=COLOURS.get(controller, "tab:blue"),
+            lw=0.8, label="tremor + exoskeleton torque")
+    ax.set_ylabel(f"{j} torque, N·m")
+    ax.set_xlabel("time, s")
+    ax.set_title(f"(E) torque on the tremor joint {j}", fontsize=9)
+    ax.legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+# --------------------------------------------------------------------------------------------
+# The document
+# --------------------------------------------------------------------------------------------
+def headline(case: str, m: Mapping[str, Any]) -> dict[str, float]:
+    """Median tremor-band power reduction on the first tremor axis and median worst-joint voluntary
+    deviation, per controller."""
+    j = tremor_joints(case)[0]
+    out = {}
+    for ctrl, c in m["controllers"].items():
+        out[f"{ctrl}_power_reduction_pct_{j}_median"] = c.get(f"power_reduction_pct_{j}", {}).get("median", float("nan"))
+        out[f"{ctrl}_voluntary_deviation_deg_median"] = c["voluntary_deviation_deg"]["median"]
+    return out
+
+
+def headline_sentence(case: str, m: Mapping[str, Any]) -> str:
+    j = tremor_joints(case)[0]
+    parts = []
+    for ctrl, c in m["controllers"].items():
+        if ctrl == "none":
+            continue
+        p = c.get(f"power_reduction_pct_{j}", {})
+        parts.append(f"{CONTROLLER_LABEL.get(ctrl, ctrl)} removes {_fmt(p.get('median'))} % of the {j} tremor-band "
+                     f"power (median; worst 5 %: {_fmt(p.get('worst5'))} %) with a voluntary-motion deviation of "
+                     f"{_fmt(c['voluntary_deviation_deg']['median'], 2)}° (median, worst joint)")
+    none = m["controllers"].get("none")
+    tail = (f"; without the exoskeleton the deviation below 2 Hz is {_fmt(none['voluntary_deviation_deg']['median'], 2)}°"
+            if none else "")
+    return f"Case {case}: " + "; ".join(parts) + tail + "."
+
+
+def markdown(metrics: Mapping[str, Mapping[str, Any]], figures: Sequence[tuple[str, str]], gif: str | None) -> str:
+    first = next(iter(metrics.values()))
+    lines = [
+        "# Evaluation report",
+        "",
+        f"Randomisation ranges: **{first.get('ranges', 'test')}** (out of the training distribution, model-facts §4); "
+        f"{first.get('episodes_per_recording')} episode(s) × {len(first.get('recordings', []))} reference recording(s) "
+        "per case and controller, the same seeds for every controller (paired: the same tremor, anatomy and "
+        "actuator draws). Metric definitions: `docs/metrics.md`. Distributions are over episodes: "
+        "median [quartile 1, quartile 3] (worst 5 %).",
+        "",
+        "## Headline",
+        "",
+    ]
+    lines += [headline_table(metrics), ""]
+    lines += [f"- {headline_sentence(case, m)}" for case, m in metrics.items()]
+    lines += ["", "## Honest metrics", "",
+              "Per case and controller, median [q1, q3] (worst 5 %) over episodes; dB and force columns are medians.",
+              "", honest_table(metrics), "",
+              "## The paper's metrics, computed the paper's way", "",
+              "These count only the steps where something improved and drop every worsening (model-facts §8.7), so "
+              "they cannot show interference with voluntary motion; they are here only to stand beside the "
+              "published numbers.", "", paper_table(metrics), "", "## Figures", ""]
+    for title, file in figures:
+        lines += [f"### {title}", "", f"![{title}]({file})", ""]
+    if gif:
+        lines += ["### Animation", "", f"![arm and cables]({gif})", ""]
+    return "\n".join(lines)

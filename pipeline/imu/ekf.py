@@ -1,0 +1,369 @@
+"""Orientation of one IMU: a multiplicative (error-state) extended Kalman filter on filterpy.
+
+Nominal state: the quaternion ``q`` (w, x, y, z) rotating sensor-frame vectors into the earth frame
+(z up; x east, y magnetic north when the magnetometer fixes heading, otherwise heading is that of the
+first sample) and the gyro bias ``b`` (rad/s, sensor frame). Error state, filterpy's ``x`` (6×1):
+``[δθ (rad, earth frame), δb (rad/s, sensor frame)]`` with ``q_true = Exp(δθ) ⊗ q`` and
+``b_true = b + δb``; it is folded into the nominal state after every correction and reset to zero.
+
+Every sample (``dt = 1/fs``) the gyro is integrated, ``q ← q ⊗ Exp((ω − b)·dt)``, and the specific
+force is rotated into the earth frame and low-passed there (time constant ``acc_lowpass_time``):
+linear acceleration averages out in that frame, gravity does not. Every ``k = fs/correction_rate``
+samples filterpy's ``KalmanFilter`` propagates the covariance over the ``k`` samples
+(``F = [[I, −Σ R·dt], [0, I]]``, ``Q = diag(σ_g²·k·dt, σ_w²·k·dt)``) and applies, with
+``update_sequential`` on the measurement vector ``[gravity_x, gravity_y, heading, rest_x..z]``:
+
+  gravity  z = horizontal part of the unit low-passed specific force (= [−δθ_y, δθ_x] of the
+           low-pass's mean error δθ + M·δb; M, the low-passed Σ R·dt, is how a bias error shows
+           in it with the low-pass's lag); its noise grows with ||a_lp| − g| (acceleration that
+           has not averaged out) and the update is skipped beyond ``acc_gate``.
+  heading  z = atan2(m_e,x, m_e,y), the heading of the earth-frame field's horizontal part
+           (= δθ_z − m_z/h²·(m_x·δθ_x + m_y·δθ_y): a tilt error shifts the apparent heading of a
+           steep field, and H says so rather than blaming heading for it); one scalar about the
+           vertical, its pull on inclination is small beside gravity's; skipped while the field's
+           norm or dip departs from that of the start (magnetic disturbance) or the innovation is
+           implausible.
+  rest     while gyro and force have been steady (near their low-passed values) and the rate slow
+           for ``rest_time``, the mean gyro reading is the bias:
+           z = mean(ω − b) (= δb).
+
+Noise levels are densities (per √Hz of the correction rate), so one parameter set fits any rate.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+
+GRAVITY = 9.81  # m/s²
+
+_H_GRAVITY = np.array([[0.0, -1.0, 0.0, 0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0, 0.0, 0.0]])
+_H_HEADING = np.array([[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]])
+_H_REST = np.hstack([np.zeros((3, 3)), np.eye(3)])
+
+
+@dataclass
+class FusionConfig:
+    """Parameters of the orientation filter (one set for every sensor and sample rate)."""
+
+    use_magnetometer: bool = True  # correct heading from the magnetometer where one is recorded
+    correction_rate: float = 25.0  # Kalman predict/update rate, Hz (the gyro is integrated every sample)
+    gyro_noise: float = 0.005  # gyro white noise density, rad/s/√Hz
+    bias_walk: float = 2.0e-5  # gyro bias random walk, rad/s/√s
+    acc_lowpass_time: float = 3.0  # time constant of the earth-frame low-pass on the specific force, s
+    acc_noise: float = 0.01  # noise density of the low-passed gravity direction, rad/√Hz
+    acc_dynamic_gain: float = 3.0  # extra gravity σ per unit of ||a_lp| − g| / g, rad/√Hz
+    acc_gate: float = 2.0  # skip the gravity update while ||a_lp| − g| exceeds this, m/s²
+    mag_noise: float = 0.2  # heading noise density, rad/√Hz
+    mag_norm_gate: float = 0.1  # skip the heading update if |‖m‖ − m_ref| / m_ref exceeds this ...
+    mag_dip_gate_deg: float = 5.0  # ... or if the dip departs from the reference by more, deg ...
+    mag_innovation_gate_deg: float = 45.0  # ... or if the heading innovation exceeds this, deg
+    mag_reference_time: float = 1.0  # s at the start whose mean field norm and dip are the reference
+    rest_filter_time: float = 0.5  # rest detection: time constant of the low-passed gyro and force, s
+    rest_gyro: float = 0.035  # rest: |ω − ω_lp| below this, rad/s ...
+    rest_acc: float = 0.3  # ... and |a − a_lp| below this, m/s² ...
+    rest_rate_max: float = 0.1  # ... and |ω − b| below this, rad/s ...
+    rest_time: float = 0.5  # ... for at least this long, s
+    rest_noise: float = 0.012  # noise density of the rest measurement of the bias, rad/s/√Hz
+    tilt_init_std_deg: float = 5.0  # initial 1σ of the inclination, deg
+    heading_init_std_deg: float = 10.0  # initial 1σ of the heading (with magnetometer), deg
+    bias_init_std: float = 0.02  # initial 1σ of the gyro bias, rad/s
+
+    def validate(self) -> list[str]:
+        """Problems with the values (empty when usable)."""
+        positive = (
+            "correction_rate gyro_noise bias_walk acc_lowpass_time acc_noise acc_gate mag_noise "
+            "mag_norm_gate mag_dip_gate_deg mag_innovation_gate_deg mag_reference_time "
+            "rest_filter_time rest_rate_max rest_noise tilt_init_std_deg heading_init_std_deg bias_init_std"
+        ).split()
+        problems = [f"{k} must be > 0, got {getattr(self, k)}" for k in positive if not getattr(self, k) > 0]
+        nonneg = "acc_dynamic_gain rest_gyro rest_acc rest_time".split()
+        problems += [f"{k} must be >= 0, got {getattr(self, k)}" for k in nonneg if not getattr(self, k) >= 0]
+        return problems
+
+
+def _quat_from_gravity(ax: float, ay: float, az: float) -> tuple[float, float, float, float]:
+    """Smallest rotation taking the specific force (sensor frame) onto earth +z: sensor → earth."""
+    n = math.sqrt(ax * ax + ay * ay + az * az)
+    if n <= 0:
+        return 1.0, 0.0, 0.0, 0.0
+    ax, ay, az = ax / n, ay / n, az / n
+    w = math.sqrt(max(0.0, (1.0 + az) / 2.0))  # cos of half the angle between a and +z
+    if w < 1e-6:  # upside down: 180° about x
+        return 0.0, 1.0, 0.0, 0.0
+    s = 1.0 / (2.0 * w)  # axis a × e_z = (ay, −ax, 0), of length sin(angle)
+    return w, ay * s, -ax * s, 0.0
+
+
+def _rotmat(w: float, x: float, y: float, z: float) -> tuple[float, ...]:
+    """Row-major rotation matrix of a unit quaternion (sensor → earth)."""
+    xx, yy, zz = x * x, y * y, z * z
+    xy, xz, yz, wx, wy, wz = x * y, x * z, y * z, w * x, w * y, w * z
+    return (
+        1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy),
+        2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx),
+        2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy),
+    )  # fmt: skip
+
+
+class OrientationEKF:
+    """Orientation and gyro bias of one IMU, sample by sample (see the module docstring).
+
+    ``step(gyr, acc, mag)`` takes one sample (sequences of 3 floats: rad/s, m/s², µT or None; sensor
+    frame). After it, ``quat`` is sensor → earth (w, x, y, z), ``bias`` the gyro bias (rad/s) and
+    ``std`` the 1σ orientation error about earth x, y, z (rad) at the last correction.
+    """
+
+    def __init__(self, cfg: FusionConfig, rate_hz: float):
+        problems = cfg.validate()
+        if not rate_hz > 0:
+            problems.append(f"sample rate must be > 0, got {rate_hz}")
+        if problems:
+            raise ValueError("; ".join(problems))
+        self.cfg = cfg
+        self.dt = 1.0 / rate_hz
+        self.k = max(1, round(rate_hz / cfg.correction_rate))  # samples per correction
+        f_corr = rate_hz / self.k  # actual correction rate, Hz
+        span = self.k * self.dt  # s between corrections
+
+        self.kf = KalmanFilter(dim_x=6, dim_z=6)
+        self.kf.Q = np.diag([cfg.gyro_noise**2 * span] * 3 + [cfg.bias_walk**2 * span] * 3)
+        self.kf.H = np.vstack([_H_GRAVITY, _H_HEADING, _H_REST])  # layout; updates pass their rows
+        self._z_att = np.zeros((3, 1))  # gravity x, y and heading measurement
+        self._R_att = np.diag([1.0, 1.0, cfg.mag_noise**2 * f_corr])
+        self._H_att = np.vstack([_H_GRAVITY, _H_HEADING])
+        self._R_rest = np.eye(3) * cfg.rest_noise**2 * f_corr
+        self._acc_var0 = cfg.acc_noise**2 * f_corr
+        self._acc_dyn = (cfg.acc_dynamic_gain / GRAVITY) ** 2 * f_corr
+        self._lp_gain = 1.0 - math.exp(-self.dt / cfg.acc_lowpass_time)
+        self._lp_keep = 1.0 - self._lp_gain
+        self._lp_keep_dt = self._lp_keep * self.dt
+        self._rest_samples = max(1, round(cfg.rest_time * rate_hz))
+        self._rest_gain = 1.0 - math.exp(-self.dt / cfg.rest_filter_time)
+        self._rest_gyro_sq = cfg.rest_gyro**2
+        self._rest_rate_max = cfg.rest_rate_max
+        self._use_mag = cfg.use_magnetometer
+        self._rest_acc_sq = cfg.rest_acc**2
+        self._mag_ref_samples = max(1, round(cfg.mag_reference_time * rate_hz))
+        self._mag_cos_gate = math.cos(math.radians(cfg.mag_innovation_gate_deg))
+        self._mag_dip_gate = math.radians(cfg.mag_dip_gate_deg)
+        self._z3 = np.zeros((3, 1))
+
+        self.q = (1.0, 0.0, 0.0, 0.0)
+        self.b = [0.0, 0.0, 0.0]
+        self.var = (1.0, 1.0, 1.0)
+        self.initialised = False
+        self.rest_count = 0  # consecutive still samples
+        self._gyr_lp = [0.0, 0.0, 0.0]  # low-passed raw gyro, sensor frame, rad/s
+        self._accs_lp = [0.0, 0.0, GRAVITY]  # low-passed raw specific force, sensor frame, m/s²
+        self._acc_lp = [0.0, 0.0, GRAVITY]  # low-passed specific force, earth frame, m/s²
+        self._rsum = [0.0] * 9  # Σ R over the samples since the last correction
+        self._lag = [0.0] * 9  # M: the low-passed force's orientation error is δθ + M·δb
+        self._wsum = [0.0, 0.0, 0.0, 0]  # Σ (ω − b) over still samples since then, and their count
+        self._n = 0  # samples since the last correction
+        self._mag_stats = [0.0, 0.0, 0]  # Σ norm, Σ dip, count (reference field)
+        self._mag_ref = (0.0, 0.0)  # (norm µT, dip rad)
+
+    @property
+    def quat(self) -> np.ndarray:
+        return np.array(self.q)
+
+    @property
+    def bias(self) -> np.ndarray:
+        return np.array(self.b)
+
+    @property
+    def std(self) -> np.ndarray:
+        return np.sqrt(self.var)
+
+    def initialise(self, acc, mag=None) -> None:
+        """Inclination from the specific force; heading from the field if ``mag`` is given, else 0."""
+        cfg = self.cfg
+        q = _quat_from_gravity(*acc)
+        tilt_var = math.radians(cfg.tilt_init_std_deg) ** 2
+        heading_var = tilt_var
+        if mag is not None:
+            r = _rotmat(*q)
+            mx = r[0] * mag[0] + r[1] * mag[1] + r[2] * mag[2]
+            my = r[3] * mag[0] + r[4] * mag[1] + r[5] * mag[2]
+            half = 0.5 * math.atan2(mx, my)  # turn about earth z until the field points north (+y)
+            c, s = math.cos(half), math.sin(half)
+            w, x, y, z = q
+            q = (c * w - s * z, c * x - s * y, c * y + s * x, c * z + s * w)
+            heading_var = math.radians(cfg.heading_init_std_deg) ** 2
+        self.q = q
+        r = _rotmat(*q)
+        self._accs_lp = [float(v) for v in acc]
+        self._acc_lp = [r[3 * i] * acc[0] + r[3 * i + 1] * acc[1] + r[3 * i + 2] * acc[2] for i in range(3)]
+        self.kf.P = np.diag([tilt_var, tilt_var, heading_var] + [cfg.bias_init_std**2] * 3)
+        self.kf.x = np.zeros((6, 1))
+        self.var = (tilt_var, tilt_var, heading_var)  # of δθ (rad²) after the last correction
+        self.initialised = True
+
+    def step(self, gyr, acc, mag=None) -> None:
+        """Advance by one sample: gyro (rad/s), specific force (m/s²), field (µT) or None."""
+        if not self.initialised:
+            self.initialise(acc, mag if self.cfg.use_magnetometer else None)
+            self._gyr_lp = [float(v) for v in gyr]
+        b = self.b
+        wx, wy, wz = gyr[0] - b[0], gyr[1] - b[1], gyr[2] - b[2]
+
+        # Strapdown integration of the bias-corrected rate.
+        w, x, y, z = self.q
+        rate = math.sqrt(wx * wx + wy * wy + wz * wz)
+        if rate > 1e-12:
+            half = 0.5 * rate * self.dt
+            c, s = math.cos(half), math.sin(half) / rate
+            ux, uy, uz = wx * s, wy * s, wz * s
+            w, x, y, z = (
+                c * w - x * ux - y * uy - z * uz,
+                c * x + w * ux + y * uz - z * uy,
+                c * y + w * uy + z * ux - x * uz,
+                c * z + w * uz + x * uy - y * ux,
+            )
+            self.q = (w, x, y, z)
+        r = _rotmat(w, x, y, z)
+        self._rsum = [a + c for a, c in zip(self._rsum, r)]
+        keep, kdt = self._lp_keep, self._lp_keep_dt
+        self._lag = [keep * m + kdt * c for m, c in zip(self._lag, r)]
+
+        # Earth-frame low-pass of the specific force.
+        ax, ay, az = acc
+        lp, g = self._acc_lp, self._lp_gain
+        lp[0] += g * (r[0] * ax + r[1] * ay + r[2] * az - lp[0])
+        lp[1] += g * (r[3] * ax + r[4] * ay + r[5] * az - lp[1])
+        lp[2] += g * (r[6] * ax + r[7] * ay + r[8] * az - lp[2])
+
+        # Rest: gyro and specific force steady (close to their low-passed values), rotation slow.
+        gl, al, h = self._gyr_lp, self._accs_lp, self._rest_gain
+        gx, gy, gz = gyr
+        gl[0] += h * (gx - gl[0])
+        gl[1] += h * (gy - gl[1])
+        gl[2] += h * (gz - gl[2])
+        al[0] += h * (ax - al[0])
+        al[1] += h * (ay - al[1])
+        al[2] += h * (az - al[2])
+        dgx, dgy, dgz = gx - gl[0], gy - gl[1], gz - gl[2]
+        dax, day, daz = ax - al[0], ay - al[1], az - al[2]
+        if (
+            dgx * dgx + dgy * dgy + dgz * dgz < self._rest_gyro_sq
+            and dax * dax + day * day + daz * daz < self._rest_acc_sq
+            and rate < self._rest_rate_max
+        ):
+            self.rest_count += 1
+            if self.rest_count >= self._rest_samples:
+                ws = self._wsum
+                ws[0] += wx
+                ws[1] += wy
+                ws[2] += wz
+                ws[3] += 1
+        else:
+            self.rest_count = 0
+
+        self._n += 1
+        if self._n >= self.k:
+            self._correct(r, mag if self._use_mag else None)
+
+    def _correct(self, r: tuple[float, ...], mag) -> None:
+        """Covariance over the last ``k`` samples, then the gravity, heading and rest updates."""
+        kf = self.kf
+        kf.F[0:3, 3:6] = np.reshape(self._rsum, (3, 3)) * -self.dt
+        kf.predict()
+        self._rsum = [0.0] * 9
+        self._n = 0
+
+        # Gravity and heading rows [0, 1, 2] of the measurement vector, in one update where both hold.
+        z, R, H = self._z_att, self._R_att, self._H_att
+        lp = self._acc_lp
+        norm = math.sqrt(lp[0] * lp[0] + lp[1] * lp[1] + lp[2] * lp[2])
+        dev = abs(norm - GRAVITY)
+        gravity = dev < self.cfg.acc_gate
+        if gravity:
+            z[0, 0] = lp[0] / norm
+            z[1, 0] = lp[1] / norm
+            R[0, 0] = R[1, 1] = self._acc_var0 + self._acc_dyn * dev * dev
+            m = self._lag  # the low-passed force lags behind: its error is δθ + M·δb
+            H[0, 3], H[0, 4], H[0, 5] = -m[3], -m[4], -m[5]
+            H[1, 3], H[1, 4], H[1, 5] = m[0], m[1], m[2]
+        heading = self._heading(r, mag) if mag is not None else None
+        if heading is not None:
+            z[2, 0] = heading
+        if gravity and heading is not None:
+            kf.update_sequential(0, z, R, H)
+        elif gravity:
+            kf.update_sequential(0, z[:2], R[:2, :2], H[:2])
+        elif heading is not None:
+            kf.update_sequential(2, z[2:], R[2:, 2:], H[2:])
+
+        ws = self._wsum
+        if ws[3]:
+            n = ws[3]
+            self._z3[0, 0], self._z3[1, 0], self._z3[2, 0] = ws[0] / n, ws[1] / n, ws[2] / n
+            kf.update_sequential(3, self._z3, self._R_rest * (self.k / n), _H_REST)
+            self._wsum = [0.0, 0.0, 0.0, 0]
+
+        self._inject()
+        P = kf.P
+        self.var = (P[0, 0], P[1, 1], P[2, 2])
+
+    def _heading(self, r: tuple[float, ...], mag) -> float | None:
+        """Heading innovation atan2(m_e,x, m_e,y) in rad, or None while the field looks disturbed."""
+        mx, my, mz = mag
+        mn = math.sqrt(mx * mx + my * my + mz * mz)
+        if mn <= 0:
+            return None
+        ex = r[0] * mx + r[1] * my + r[2] * mz
+        ey = r[3] * mx + r[4] * my + r[5] * mz
+        ez = r[6] * mx + r[7] * my + r[8] * mz
+        dip = math.asin(max(-1.0, min(1.0, -ez / mn)))
+        stats = self._mag_stats
+        if stats[2] < self._mag_ref_samples // self.k + 1:  # the field of the start is the reference
+            stats[0] += mn
+            stats[1] += dip
+            stats[2] += 1
+            self._mag_ref = (stats[0] / stats[2], stats[1] / stats[2])
+        ref_norm, ref_dip = self._mag_ref
+        if abs(mn - ref_norm) > self.cfg.mag_norm_gate * ref_norm or abs(dip - ref_dip) > self._mag_dip_gate:
+            return None
+        horizontal = math.hypot(ex, ey)
+        if horizontal <= 1e-9 * mn or ey / horizontal < self._mag_cos_gate:  # cos(innovation) = ey/h
+            return None
+        # A tilt error turns the steep field's vertical part into a horizontal one:
+        # ∂z/∂δθ = [−m_z·m_x/h², −m_z·m_y/h², 1] (earth frame), so H carries that coupling.
+        H, c = self._H_att, -ez / (horizontal * horizontal)
+        H[2, 0], H[2, 1] = c * ex, c * ey
+        return math.atan2(ex, ey)
+
+    def _inject(self) -> None:
+        """Fold the error state into the nominal quaternion and bias; reset it to zero."""
+        e = self.kf.x
+        dx, dy, dz = e[0, 0], e[1, 0], e[2, 0]
+        bx, by, bz = e[3, 0], e[4, 0], e[5, 0]
+        b = self.b
+        b[0] += bx
+        b[1] += by
+        b[2] += bz
+        hx, hy, hz = 0.5 * dx, 0.5 * dy, 0.5 * dz  # q ← Exp(δθ) ⊗ q, first order, renormalised
+        w, x, y, z = self.q
+        w, x, y, z = (
+            w - hx * x - hy * y - hz * z,
+            x + hx * w + hy * z - hz * y,
+            y + hy * w + hz * x - hx * z,
+            z + hz * w + hx * y - hy * x,
+        )
+        n = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
+        self.q = (w * n, x * n, y * n, z * n)
+        # The low-passed force lives in the estimated earth frame: rotate it alike, each past sample
+        # by its own error (δθ + M·δb on average).
+        m = self._lag
+        lx, ly, lz = lp = self._acc_lp
+        dx += m[0] * bx + m[1] * by + m[2] * bz
+        dy += m[3] * bx + m[4] * by + m[5] * bz
+        dz += m[6] * bx + m[7] * by + m[8] * bz
+        lp[0] = lx + dy * lz - dz * ly
+        lp[1] = ly + dz * lx - dx * lz
+        lp[2] = lz + dx * ly - dy * lx
+        e[:] = 0.0

@@ -1,0 +1,276 @@
+"""Checks of one raw recording; each failure is a DataError naming the file, the line or column and
+the problem.
+
+Structure: header (missing, extra, repeated columns), field count per line (truncated lines),
+numbers, NaN/Inf. Time: strictly increasing, no gap longer than ``max_gap_s``, the declared rate.
+Physics (after conversion to SI): saturation (values at the declared full-scale range, or a
+flat-topped run at a column's extreme), gravity magnitude at rest, and gyro units:
+  * magnitude: a human arm does not turn faster than ``max_rate_rad_s`` (2000 °/s);
+  * consistency: while the sensor turns about a horizontal axis, the gravity direction seen by the
+    accelerometer turns with it. The path that direction travels (low-passed, degrees) and the
+    path the gyro's rate perpendicular to it integrates to agree within a factor ~2 for correct
+    units (linear acceleration and noise make up the rest; measured 0.44-1.28 on the virtual and
+    the Endrei recordings); a deg/rad mix-up makes them differ by 57. The decision threshold is
+    the geometric middle, √57.3 ≈ 7.6.
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy.signal import butter, sosfiltfilt
+
+from pipeline.errors import DataError
+from pipeline.imu.formats import STANDARD_GRAVITY, UNIT_TO_SI, SensorSpec, SubjectSpec
+
+DEG = np.pi / 180.0
+
+
+@dataclass
+class SaturationConfig:
+    min_run: int = 4  # consecutive identical samples at a column's max or min: flat-topped at a rail
+    range_fraction: float = 0.999  # |value| >= fraction · declared range (acc_range/gyr_range): saturated
+    # Rails are full-scale ranges, never below these (±2 g, ±125 °/s are the smallest in use); a
+    # quantised smooth peak below them that repeats a value is not a rail. SI units.
+    min_acc_rail_m_s2: float = 19.0
+    min_gyr_rail_rad_s: float = 2.0
+
+
+@dataclass
+class RestConfig:
+    gyro_threshold_rad_s: float = 0.15  # samples turning slower than this count as rest
+    min_rest_s: float = 0.5  # with less rest than this, the whole recording's median |a| is used
+    acc_tolerance_m_s2: float = 1.0  # allowed |median |a| at rest − 9.81|
+
+
+@dataclass
+class GyroUnitsConfig:
+    max_rate_rad_s: float = 35.0  # 99.9th percentile of |ω| above this: not a human arm (2000 °/s)
+    lowpass_hz: float = 2.0  # low-pass of acc and gyro before comparing their rotation paths
+    min_path_deg: float = 10.0  # less rotation than this (either path): too little to tell
+    ratio_limit: float = 7.6  # gyro path / gravity path beyond this (or below 1/this): wrong unit; √57.3
+
+
+@dataclass
+class ValidationConfig:
+    max_gap_s: float = 0.1  # longest allowed interval between two samples
+    rate_tolerance: float = 0.05  # relative difference of measured (median) and declared rate
+    min_samples: int = 20
+    saturation: SaturationConfig = field(default_factory=SaturationConfig)
+    rest: RestConfig = field(default_factory=RestConfig)
+    gyro_units: GyroUnitsConfig = field(default_factory=GyroUnitsConfig)
+
+
+def _line(row: int) -> int:
+    """File line number (1-based, header = line 1) of data row ``row`` (0-based)."""
+    return row + 2
+
+
+# --- structure ---------------------------------------------------------------------------------
+
+
+def read_csv_checked(path: Path, expected: list[str]) -> pd.DataFrame:
+    """The CSV as float columns ``expected``; DataError on any structural problem."""
+    try:
+        text = path.read_text()
+    except UnicodeDecodeError:
+        raise DataError(path, "not a text file") from None
+    lines = text.splitlines()
+    if not lines or not lines[0].strip():
+        raise DataError(path, "empty file (no header line)")
+    header = [c.strip() for c in lines[0].split(",")]
+    repeated = sorted({c for c in header if header.count(c) > 1})
+    if repeated:
+        raise DataError(path, f"header: column(s) {', '.join(repeated)} given more than once")
+    missing = [c for c in expected if c not in header]
+    extra = [c for c in header if c not in expected]
+    if missing:
+        raise DataError(path, f"header: missing column(s) {', '.join(missing)}")
+    if extra:
+        raise DataError(path, f"header: unexpected column(s) {', '.join(extra)} (not declared in subject.yaml)")
+    n = len(header)
+    for i, line in enumerate(lines[1:], start=2):
+        count = line.count(",") + 1
+        if not line.strip():
+            raise DataError(path, f"line {i}: empty line")
+        if count != n:
+            kind = "truncated line" if count < n else "too many fields"
+            raise DataError(path, f"line {i}: {kind} ({count} of {n} fields)")
+    if len(lines) < 2:
+        raise DataError(path, "no data rows")
+    df = pd.read_csv(io.StringIO(text), skipinitialspace=True)
+    df.columns = header
+    for col in df.columns:
+        if not pd.api.types.is_numeric_dtype(df[col]):
+            numeric = pd.to_numeric(df[col], errors="coerce")
+            bad = numeric.isna() & df[col].notna()
+            row = int(np.flatnonzero(bad.to_numpy())[0])
+            raise DataError(path, f"line {_line(row)}, column {col}: not a number {df[col].iloc[row]!r}")
+    values = df.to_numpy(dtype=float)
+    bad_rows, bad_cols = np.nonzero(~np.isfinite(values))
+    if bad_rows.size:
+        r, c = int(bad_rows[0]), int(bad_cols[0])
+        what = "NaN (empty or 'nan')" if np.isnan(values[r, c]) else f"{values[r, c]} (infinite)"
+        raise DataError(path, f"line {_line(r)}, column {header[c]}: {what}; {bad_rows.size} non-finite value(s) in all")
+    return df[expected].astype(float)
+
+
+# --- time --------------------------------------------------------------------------------------
+
+
+def check_time(path: Path, time: np.ndarray, declared_rate_hz: float, cfg: ValidationConfig) -> None:
+    """Strictly increasing, no gap > max_gap_s, median rate within tolerance of the declared rate."""
+    if len(time) < cfg.min_samples:
+        raise DataError(path, f"only {len(time)} samples (at least {cfg.min_samples} needed)")
+    dt = np.diff(time)
+    back = np.flatnonzero(dt <= 0)
+    if back.size:
+        i = int(back[0]) + 1
+        kind = "duplicate" if dt[i - 1] == 0 else "non-monotonic (decreasing)"
+        raise DataError(path, f"line {_line(i)}, column time: {kind} timestamp {time[i]:g} s after {time[i - 1]:g} s")
+    gaps = np.flatnonzero(dt > cfg.max_gap_s)
+    if gaps.size:
+        i = int(gaps[0]) + 1
+        raise DataError(
+            path,
+            f"line {_line(i)}, column time: gap of {dt[i - 1]:.3f} s before {time[i]:g} s "
+            f"(limit ingest.validation.max_gap_s = {cfg.max_gap_s} s); {gaps.size} gap(s) in all",
+        )
+    measured = 1.0 / float(np.median(dt))
+    if abs(measured / declared_rate_hz - 1.0) > cfg.rate_tolerance:
+        raise DataError(
+            path,
+            f"column time: measured sample rate {measured:.2f} Hz differs from sample_rate_hz "
+            f"{declared_rate_hz:g} Hz in subject.yaml",
+        )
+
+
+# --- physics -----------------------------------------------------------------------------------
+
+
+def _longest_run(mask: np.ndarray) -> tuple[int, int]:
+    """(length, start) of the longest run of True in ``mask``."""
+    if not mask.any():
+        return 0, 0
+    padded = np.concatenate([[0], mask.astype(np.int8), [0]])
+    edges = np.flatnonzero(np.diff(padded))
+    starts, ends = edges[0::2], edges[1::2]
+    k = int(np.argmax(ends - starts))
+    return int(ends[k] - starts[k]), int(starts[k])
+
+
+def check_saturation(path: Path, sensor: SensorSpec, raw: pd.DataFrame, cfg: SaturationConfig) -> None:
+    """Values (declared units) at the declared full-scale range, or flat-topped at a column's
+    extreme where that extreme could be a rail (|value| at least the smallest full scale in use).
+    The magnetometer is not checked (slow, coarsely quantised fields repeat their extremes)."""
+    for quantity, full_scale, min_rail_si in (
+        ("acc", sensor.acc_range, cfg.min_acc_rail_m_s2),
+        ("gyr", sensor.gyr_range, cfg.min_gyr_rail_rad_s),
+    ):
+        to_si = UNIT_TO_SI[quantity][getattr(sensor.units, quantity)]
+        for col in sensor.columns(quantity):
+            v = raw[col].to_numpy()
+            if full_scale is not None:
+                at_rail = np.flatnonzero(np.abs(v) >= cfg.range_fraction * full_scale)
+                if at_rail.size:
+                    i = int(at_rail[0])
+                    raise DataError(
+                        path,
+                        f"line {_line(i)}, column {col}: saturated, {v[i]:g} at the declared range "
+                        f"±{full_scale:g} ({at_rail.size} sample(s))",
+                    )
+            if np.ptp(v) == 0:
+                continue
+            for extreme in (v.max(), v.min()):
+                if abs(extreme) * to_si < min_rail_si:
+                    continue
+                run, start = _longest_run(v == extreme)
+                if run >= cfg.min_run:
+                    raise DataError(
+                        path,
+                        f"line {_line(start)}, column {col}: saturated, flat-topped at {extreme:g} for "
+                        f"{run} consecutive samples (limit ingest.validation.saturation.min_run = {cfg.min_run})",
+                    )
+
+
+def check_rest_gravity(
+    path: Path, sensor: SensorSpec, acc: np.ndarray, gyr: np.ndarray, rate_hz: float, cfg: RestConfig
+) -> None:
+    """The specific force while the sensor is still must have the magnitude of gravity (SI input)."""
+    norm = np.linalg.norm(acc, axis=1)
+    rest = np.linalg.norm(gyr, axis=1) < cfg.gyro_threshold_rad_s
+    use_rest = rest.sum() >= cfg.min_rest_s * rate_hz
+    level = float(np.median(norm[rest] if use_rest else norm))
+    if abs(level - STANDARD_GRAVITY) <= cfg.acc_tolerance_m_s2:
+        return
+    ratio = level / STANDARD_GRAVITY
+    hint = ""
+    if abs(ratio * STANDARD_GRAVITY - 1.0) < 0.2:
+        hint = " (values look like g: declare units.acc: g)"
+    elif abs(ratio / STANDARD_GRAVITY - 1.0) < 0.2:
+        hint = " (values look like m/s^2: declare units.acc: m/s^2)"
+    where = "at rest" if use_rest else "over the recording (no rest found)"
+    raise DataError(
+        path,
+        f"columns {sensor.id}_acc_*: acceleration magnitude {where} is {level:.3g} m/s² after converting from "
+        f"'{sensor.units.acc}', far from 9.81 (tolerance {cfg.acc_tolerance_m_s2} m/s²): wrong units?{hint}",
+    )
+
+
+def rotation_paths_deg(acc: np.ndarray, gyr: np.ndarray, rate_hz: float, lowpass_hz: float) -> tuple[float, float]:
+    """(path of the gravity direction, path the gyro says it took), both in degrees.
+
+    The first sums the angles between successive directions of the low-passed specific force
+    (every 0.05 s); the second integrates |ω⊥|, the gyro's rate about axes perpendicular to that
+    direction (only those turn it). The gyro's median is removed first (bias)."""
+    sos = butter(2, min(lowpass_hz, 0.45 * rate_hz), fs=rate_hz, output="sos")
+    f = sosfiltfilt(sos, acc, axis=0)
+    w = sosfiltfilt(sos, gyr - np.median(gyr, axis=0), axis=0)
+    f_hat = f / np.linalg.norm(f, axis=1, keepdims=True)
+    coarse = f_hat[:: max(1, int(round(0.05 * rate_hz)))]
+    tilt = np.sum(np.arccos(np.clip(np.sum(coarse[1:] * coarse[:-1], axis=1), -1.0, 1.0)))
+    w_perp = w - np.sum(w * f_hat, axis=1, keepdims=True) * f_hat
+    turned = np.sum(np.linalg.norm(w_perp, axis=1)) / rate_hz
+    return float(np.rad2deg(tilt)), float(np.rad2deg(turned))
+
+
+def check_gyro_units(
+    path: Path, sensor: SensorSpec, acc: np.ndarray, gyr: np.ndarray, rate_hz: float, cfg: GyroUnitsConfig
+) -> None:
+    """Gyro values (converted to rad/s from the declared unit) must be plausible for an arm and turn
+    as far as the gravity seen by the accelerometer turns (a wrong deg/rad unit is a factor 57)."""
+    cols = f"columns {sensor.id}_gyr_*"
+    declared = sensor.units.gyr
+    peak = float(np.percentile(np.linalg.norm(gyr, axis=1), 99.9))
+    if peak > cfg.max_rate_rad_s:
+        raise DataError(
+            path,
+            f"{cols}: angular rate {peak:.1f} rad/s (declared '{declared}') exceeds the plausible "
+            f"{cfg.max_rate_rad_s} rad/s: are the values deg/s declared as rad/s?",
+        )
+    if len(acc) < 4 * rate_hz * 0.05 + 16:
+        return
+    tilt, turned = rotation_paths_deg(acc, gyr, rate_hz, cfg.lowpass_hz)
+    if max(tilt, turned) < cfg.min_path_deg:
+        return  # too little rotation to tell
+    ratio = turned / max(tilt, 1e-9)
+    detail = f"gravity direction turned {tilt:.0f}° while the gyro (declared '{declared}') turned {turned:.0f}°"
+    if ratio > cfg.ratio_limit:
+        raise DataError(path, f"{cols}: {detail}, {ratio:.0f}x too far: are the values deg/s declared as rad/s?")
+    if ratio < 1.0 / cfg.ratio_limit:
+        raise DataError(path, f"{cols}: {detail}, {1 / ratio:.0f}x too little: are the values rad/s declared as deg/s?")
+
+
+def check_sensor_physics(
+    path: Path, spec: SubjectSpec, raw: pd.DataFrame, si: dict[str, dict[str, np.ndarray]], cfg: ValidationConfig
+) -> None:
+    """All physical checks of every sensor of one recording (``si``: sensor id -> quantity -> [N, 3])."""
+    for sensor in spec.sensors:
+        acc, gyr = si[sensor.id]["acc"], si[sensor.id]["gyr"]
+        check_gyro_units(path, sensor, acc, gyr, spec.sample_rate_hz, cfg.gyro_units)
+        check_saturation(path, sensor, raw, cfg.saturation)
+        check_rest_gravity(path, sensor, acc, gyr, spec.sample_rate_hz, cfg.rest)

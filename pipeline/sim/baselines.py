@@ -1,0 +1,273 @@
+"""Baseline controllers with the interface of a policy; they make every learned result comparable.
+
+A controller drives the batched environment (``pipeline.sim.vector_env.TremorExoVectorEnv``)::
+
+    class Controller(Protocol):
+        def reset(self, num_envs: int, seed: int | None = None) -> None   # before a run
+        def act(self, obs: np.ndarray, env) -> np.ndarray                 # [N, dim] → actions [N, 7] ∈ [−1, 1]
+
+``act`` is called once per step with the observation the env returned; it may read the env's
+public, non-privileged attributes (``f_max``, ``dt``, ``tremor_mask``, ``episode_step``, ``exo``
+geometry, ``nominal_anatomy``, ``obs_buffer`` for the layout). Only the oracle calls
+``env.privileged()``. Episodes restart under a controller (autoreset): stateful controllers clear
+their state for the envs whose ``episode_step`` is 0.
+
+- ``none``      zero force.
+- ``oracle``    privileged upper bound: knows the tremor torque τ_t of the step about to be taken,
+  the true torque matrix M at the pose and the actuator precision p, and chooses
+  F ∈ [0, F_max] minimising ``Σ_A (M·pF + τ_t)_i² + λ·Σ_U (M·pF)_i² + μ·Σ_k (F_k/F_max,k)²``
+  (A tremor axes, U the others): a bounded least-squares allocation, solved for the whole batch by
+  accelerated projected gradient (FISTA; agrees with ``scipy.optimize.lsq_linear``, test).
+- ``classical`` sensor-only controller built from the tremor-suppression literature, using only
+  the ``sensor`` observation (IMU joint angles θ and rates ω, the load cells' forces, the mask):
+  (1) a disturbance observer with the *nominal* anatomy (the randomised one is unknown to it) turns
+  the last two measurements into the torque that acted over the last step,
+  ``τ̂ = I·(ω_t − ω_{t−1})/dt + D·(ω_t + ω_{t−1})/2 + K·(θ_t + θ_{t−1})/2 − M̂(θ_{t−1})·F_{t−1}``
+  (5 measured joints; M̂ the nominal geometry at the measured pose), plus the load of the
+  unmeasured wrist, which a nominal model of the wrist driven by the measured arm motion
+  simulates (the wrist is inertially coupled to SEIR and EFE); (2) a causal 2nd-order
+  Butterworth high-pass (1 Hz) removes the slow voluntary part of τ̂; (3) an autoregressive model
+  of order 6 fitted online by recursive least squares (forgetting 0.98) predicts it one step ahead
+  (two harmonics obey an AR(4) recursion exactly), which compensates the one-step actuation delay;
+  (4) the oracle's bounded least squares allocates forces against the prediction, nominal geometry
+  at the measured pose. Known limits: the high-pass leads the tremor phase by ≈ 10–20° at 4–8 Hz;
+  the nominal anatomy differs from the episode's randomised one by up to ±12.5 %.
+
+``make_controller(name, env, **kw)`` builds one by name.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol
+
+import numpy as np
+
+from pipeline.arm import MEASURED_JOINTS, N_JOINTS
+from pipeline.sim.observation import ANGLE_SCALE, RATE_SCALE
+
+_N_MEAS = len(MEASURED_JOINTS)
+
+
+class Controller(Protocol):
+    def reset(self, num_envs: int, seed: int | None = None) -> None: ...
+
+    def act(self, obs: np.ndarray, env: Any) -> np.ndarray: ...
+
+
+def forces_to_actions(forces: np.ndarray, f_max: np.ndarray) -> np.ndarray:
+    """Actions ∈ [−1, 1] that command ``forces`` [N, n] N."""
+    return np.clip(2.0 * forces / f_max - 1.0, -1.0, 1.0).astype(np.float32)
+
+
+def allocate_forces(
+    matrix: np.ndarray,
+    target: np.ndarray,
+    mask: np.ndarray,
+    f_max: np.ndarray,
+    off_axis_weight: float = 0.3,
+    effort_weight: float = 1e-4,
+    iterations: int = 100,
+) -> np.ndarray:
+    """Forces F [N, n] in [0, F_max] minimising Σ_A (M·F − target)² + λ Σ_U (M·F)² + μ Σ (F/F_max)².
+
+    ``matrix`` M [N, 7, n] N·m/N (precision folded in), ``target`` [N, 7] N·m (only its tremor axes
+    count), ``mask`` [N, 7] or [7] bool tremor axes. Batched FISTA (accelerated projected gradient)
+    on the Jacobi-scaled v = u·√diag(H), u = F/F_max ∈ [0, 1]ⁿ.
+    """
+    n = matrix.shape[0]
+    m = np.broadcast_to(mask, (n, N_JOINTS))
+    w = np.where(m, 1.0, off_axis_weight)  # [N, 7]
+    a = matrix * f_max  # [N, 7, n]: torque per unit u
+    aw = a * w[:, :, None]
+    h = np.swapaxes(a, 1, 2) @ aw + effort_weight * np.eye(a.shape[2])  # [N, n, n]
+    g = (np.swapaxes(aw, 1, 2) @ (target * m)[:, :, None])[:, :, 0]
+    d = 1.0 / np.sqrt(np.einsum("nii->ni", h))  # Jacobi scaling: u = d·v
+    h = h * d[:, :, None] * d[:, None, :]
+    g = g * d
+    upper = 1.0 / d
+    step = 1.0 / np.linalg.eigvalsh(h)[:, -1:]  # [N, 1]
+    v = y = np.zeros_like(g)
+    t = 1.0
+    for _ in range(iterations):
+        v_new = np.clip(y - step * ((h @ y[:, :, None])[:, :, 0] - g), 0.0, upper)
+        t_new = 0.5 * (1.0 + np.sqrt(1.0 + 4.0 * t * t))
+        y = v_new + ((t - 1.0) / t_new) * (v_new - v)
+        v, t = v_new, t_new
+    return v * d * f_max
+
+
+class NoneController:
+    """Zero force."""
+
+    def reset(self, num_envs: int, seed: int | None = None) -> None:
+        pass
+
+    def act(self, obs: np.ndarray, env: Any) -> np.ndarray:
+        return -np.ones((obs.shape[0], env.n_cables), dtype=np.float32)
+
+
+class OracleController:
+    """Privileged bounded least-squares cancellation of the coming step's tremor torque."""
+
+    def __init__(self, off_axis_weight: float = 0.3, effort_weight: float = 1e-4, iterations: int = 100):
+        self.off_axis_weight, self.effort_weight, self.iterations = off_axis_weight, effort_weight, iterations
+
+    def reset(self, num_envs: int, seed: int | None = None) -> None:
+        pass
+
+    def act(self, obs: np.ndarray, env: Any) -> np.ndarray:
+        p = env.privileged()
+        m = p["torque_matrix"] * p["precision"][:, None, :]
+        f = allocate_forces(m, -p["tremor_torque"], env.tremor_mask, env.f_max, self.off_axis_weight, self.effort_weight, self.iterations)
+        return forces_to_actions(f, env.f_max)
+
+
+class ClassicalController:
+    """Disturbance observer + high-pass + RLS autoregressive one-step prediction + bounded LS allocation."""
+
+    def __init__(
+        self,
+        highpass_hz: float = 1.0,
+        ar_order: int = 6,
+        forgetting: float = 0.98,
+        gain: float = 1.0,
+        warmup_steps: int = 10,
+        off_axis_weight: float = 0.3,
+        effort_weight: float = 1e-4,
+        iterations: int = 60,
+        wrist_observer: bool = True,
+    ):
+        self.wrist_observer = wrist_observer
+        self.highpass_hz, self.order, self.forgetting = highpass_hz, ar_order, forgetting
+        self.gain, self.warmup = gain, warmup_steps
+        self.alloc = dict(off_axis_weight=off_axis_weight, effort_weight=effort_weight, iterations=iterations)
+        self._sos = None
+        self._w = None
+
+    def reset(self, num_envs: int, seed: int | None = None) -> None:
+        n, p = num_envs, self.order
+        self._w = np.zeros((n, _N_MEAS, p))  # AR coefficients
+        self._p = np.broadcast_to(np.eye(p) * 10.0, (n, _N_MEAS, p, p)).copy()
+        self._h = np.zeros((n, _N_MEAS, p))  # high-passed τ̂, newest first
+        self._z = np.zeros((n, _N_MEAS, 2))  # filter state (direct form II transposed)
+        self._xw = np.zeros((n, 2 * (N_JOINTS - _N_MEAS)))  # wrist observer state [q_w, q̇_w]
+
+    def _clear(self, ids: np.ndarray) -> None:
+        self._w[ids] = 0.0
+        self._p[ids] = np.eye(self.order) * 10.0
+        self._h[ids] = 0.0
+        self._z[ids] = 0.0
+        self._xw[ids] = 0.0
+
+    def _wrist_model(self, env: Any) -> None:
+        """ZOH model of the unmeasured wrist (nominal anatomy) driven by the measured arm motion."""
+        from scipy.linalg import expm
+
+        i, d, k = env.nominal_anatomy
+        a, w = slice(0, _N_MEAS), slice(_N_MEAS, N_JOINTS)
+        nw = N_JOINTS - _N_MEAS
+        i_inv = np.linalg.inv(i[w, w])
+        aug = np.zeros((3 * nw, 3 * nw))
+        aug[:nw, nw : 2 * nw] = np.eye(nw)
+        aug[nw : 2 * nw, :nw] = -i_inv @ k[w, w]
+        aug[nw : 2 * nw, nw : 2 * nw] = -i_inv @ d[w, w]
+        aug[nw : 2 * nw, 2 * nw :] = i_inv
+        phi = expm(aug * env.dt)
+        self._wrist_ad, self._wrist_bd = phi[: 2 * nw, : 2 * nw], phi[: 2 * nw, 2 * nw :]
+        self._coupling_wa = (i[w, a], d[w, a], k[w, a])  # how arm motion drives the wrist
+        self._coupling_aw = (i[a, w], d[a, w], k[a, w])  # how wrist motion loads the arm joints
+
+    def _highpass(self, x: np.ndarray, first: np.ndarray) -> np.ndarray:
+        b0, b1, b2, _, a1, a2 = self._sos
+        z = self._z
+        z[first] = self._zi * x[first][..., None]  # start in steady state: no step transient
+        y = b0 * x + z[..., 0]
+        z[..., 0] = b1 * x - a1 * y + z[..., 1]
+        z[..., 1] = b2 * x - a2 * y
+        return y
+
+    def act(self, obs: np.ndarray, env: Any) -> np.ndarray:
+        if env.config.observation.mode != "sensor":
+            raise ValueError("the classical controller needs observation.mode = sensor")
+        if self._sos is None:
+            from scipy.signal import butter, sosfilt_zi
+
+            self._sos = butter(2, self.highpass_hz, btype="highpass", fs=1.0 / env.dt, output="sos")[0]
+            self._zi = sosfilt_zi(self._sos[None])[0]
+            self._wrist_model(env)
+        n = obs.shape[0]
+        if self._w is None or self._w.shape[0] != n:
+            self.reset(n)
+        k = env.episode_step
+        if (k == 0).any():
+            self._clear(k == 0)
+        ob = env.obs_buffer
+        ang = ob.view(obs, "angle").astype(float) * ANGLE_SCALE  # [N, H, 5] newest first, rad
+        rate = ob.view(obs, "rate").astype(float) * RATE_SCALE  # rad/s
+        force_prev = ob.view(obs, "force")[:, 0].astype(float) * env.f_max  # F(t−1), N
+        i_n, d_n, k_n = (m[:_N_MEAS, :_N_MEAS] for m in env.nominal_anatomy)
+
+        acc = (rate[:, 0] - rate[:, 1]) / env.dt  # mean arm acceleration over step k−1, rad/s²
+        vel = 0.5 * (rate[:, 0] + rate[:, 1])
+        pos = 0.5 * (ang[:, 0] + ang[:, 1])
+        wrist_load = 0.0
+        if self.wrist_observer:  # the wrist is not measured: simulate it from the arm's motion
+            (iw, dw, kw), (ia, da, ka) = self._coupling_wa, self._coupling_aw
+            nw = N_JOINTS - _N_MEAS
+            prev = self._xw
+            u = -(acc @ iw.T + vel @ dw.T + pos @ kw.T)
+            nxt = prev @ self._wrist_ad.T + u @ self._wrist_bd.T
+            nxt[k < 1] = 0.0
+            self._xw = nxt
+            wrist_load = (
+                (nxt[:, nw:] - prev[:, nw:]) / env.dt @ ia.T
+                + 0.5 * (nxt[:, nw:] + prev[:, nw:]) @ da.T
+                + 0.5 * (nxt[:, :nw] + prev[:, :nw]) @ ka.T
+            )
+
+        q_both = np.zeros((2 * n, N_JOINTS))
+        q_both[:n, :_N_MEAS], q_both[n:, :_N_MEAS] = ang[:, 1], ang[:, 0]
+        m_both = env.exo.torque_matrix(q_both)  # nominal geometry at the measured poses t−1, t
+        m_prev, m_now = m_both[:n], m_both[n:]
+        tau_hat = (
+            acc @ i_n.T
+            + vel @ d_n.T
+            + pos @ k_n.T
+            + wrist_load
+            - (m_prev @ force_prev[:, :, None])[:, :_N_MEAS, 0]
+        )  # [N, 5] N·m that acted over step k−1 (valid for k ≥ 1)
+
+        live = k >= 1
+        h_new = self._highpass(tau_hat, k == 1)
+        # RLS update of h[k−1] ≈ w · (h[k−2], …, h[k−1−p])
+        x = self._h  # [N, 5, p]
+        px = (self._p @ x[..., None])[..., 0]
+        g = px / (self.forgetting + (x * px).sum(-1, keepdims=True))
+        err = h_new - (self._w * x).sum(-1)
+        upd = (live & (k >= 2))[:, None, None]
+        self._w = np.where(upd, self._w + g * err[..., None], self._w)
+        p_new = (self._p - g[..., :, None] * px[..., None, :]) / self.forgetting
+        self._p = np.where(upd[..., None], p_new, self._p)
+        self._h = np.where(live[:, None, None], np.concatenate([h_new[..., None], x[..., :-1]], axis=-1), x)
+
+        tau_pred = np.zeros((n, N_JOINTS))
+        tau_pred[:, :_N_MEAS] = self.gain * (self._w * self._h).sum(-1)  # one step ahead: step k
+        tau_pred[k < self.warmup] = 0.0
+        self.last = {"tau_hat": tau_hat, "tau_pred": tau_pred}  # diagnostics, N·m (steps k−1, k)
+        f = allocate_forces(m_now, -tau_pred, env.tremor_mask, env.f_max, **self.alloc)
+        return forces_to_actions(f, env.f_max)
+
+
+CONTROLLERS = {"none": NoneController, "oracle": OracleController, "classical": ClassicalController}
+
+
+def make_controller(name: str, env: Any = None, **kw: Any) -> Controller:
+    """A baseline by name (``none``, ``oracle``, ``classical``), reset for ``env.num_envs`` envs."""
+    if name not in CONTROLLERS:
+        raise ValueError(f"unknown controller {name!r}; expected one of {sorted(CONTROLLERS)}")
+    ctrl = CONTROLLERS[name](**kw)
+    if env is not None:
+        if name == "classical" and env.config.observation.mode != "sensor":
+            raise ValueError("the classical controller needs an environment with observation.mode = sensor")
+        ctrl.reset(env.num_envs)
+    return ctrl

@@ -1,0 +1,102 @@
+"""Per-episode domain randomisation (model-facts §4): anatomy, actuators, tremor.
+
+``sample_episode_params(rng, ranges, n_cables)`` draws one episode's physical parameters from
+``RandomisationRanges`` (``sim.randomisation.train`` or ``.test`` in conf/sim/default.yaml). The
+draws are made in a fixed order and never depend on the tremor mask, so one seed gives the same
+episode in every tremor case and for every controller (paired evaluation).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pipeline.arm import N_JOINTS
+from pipeline.sim.anatomy import D_NOMINAL, I_NOMINAL, K_NOMINAL, symmetric_scale
+from pipeline.sim.tremor import TremorParams
+
+
+def _pair(lo: float, hi: float):
+    return field(default_factory=lambda: [lo, hi])
+
+
+@dataclass
+class RandomisationRanges:
+    """[low, high] of every randomised quantity; defaults are the paper's training ranges."""
+
+    anatomy_scale: list[float] = _pair(0.9, 1.1)  # factor on every element of I, D, K (symmetric)
+    precision: list[float] = _pair(0.97, 1.03)  # delivered / commanded force, per cable
+    shift: list[float] = _pair(0.0, 0.02)  # m, |shift| per axis of each attachment point (random sign)
+    f1: list[float] = _pair(4.0, 6.0)  # Hz, first tremor harmonic
+    f2: list[float] = _pair(8.0, 12.0)  # Hz, second tremor harmonic
+    amplitude: list[float] = _pair(0.1, 1.0)  # × the axis's maximum tremor torque
+    a1_db: list[float] = _pair(-5.0, 0.0)  # level of the first harmonic, dB
+    a2_db: list[float] = _pair(-20.0, -10.0)  # level of the second harmonic, dB
+
+    def __post_init__(self) -> None:
+        for name in self.__dataclass_fields__:
+            value = getattr(self, name)
+            if len(value) != 2 or value[0] > value[1]:
+                raise ValueError(f"randomisation range '{name}' must be [low, high] with low <= high, got {value}")
+
+
+def _test_ranges() -> RandomisationRanges:
+    return RandomisationRanges(
+        anatomy_scale=[0.875, 1.125],
+        precision=[0.96, 1.04],
+        shift=[0.0, 0.025],
+        f1=[3.75, 6.25],
+        f2=[7.5, 12.5],
+        amplitude=[0.05, 1.05],
+    )
+
+
+@dataclass
+class RandomisationConfig:
+    """Training and (out-of-distribution) testing ranges."""
+
+    train: RandomisationRanges = field(default_factory=RandomisationRanges)
+    test: RandomisationRanges = field(default_factory=_test_ranges)
+
+
+@dataclass
+class EpisodeParams:
+    """One episode's physical parameters."""
+
+    inertia: np.ndarray  # [7, 7] kg·m²
+    damping: np.ndarray  # [7, 7] N·m·s/rad
+    stiffness: np.ndarray  # [7, 7] N·m/rad
+    precision: np.ndarray  # [n_cables] delivered / commanded force
+    shifts: np.ndarray  # [n_cables, 3] m, attachment-point shift in the attachment body's frame
+    tremor: TremorParams
+
+
+def sample_episode_params(
+    rng: np.random.Generator,
+    ranges: RandomisationRanges,
+    n_cables: int,
+    nominal: tuple[np.ndarray, np.ndarray, np.ndarray] = (I_NOMINAL, D_NOMINAL, K_NOMINAL),
+) -> EpisodeParams:
+    """Draw one episode: anatomy, actuator precision and shifts, tremor frequencies/levels/phases."""
+    scale = symmetric_scale(rng, ranges.anatomy_scale, 3)
+    inertia, damping, stiffness = (m * s for m, s in zip(nominal, scale))
+    precision = rng.uniform(*ranges.precision, size=n_cables)
+    shifts = rng.uniform(*ranges.shift, size=(n_cables, 3)) * rng.choice([-1.0, 1.0], size=(n_cables, 3))
+    tremor = TremorParams(
+        f1=float(rng.uniform(*ranges.f1)),
+        f2=float(rng.uniform(*ranges.f2)),
+        amplitude=float(rng.uniform(*ranges.amplitude)),
+        a1_db=rng.uniform(*ranges.a1_db, size=N_JOINTS),
+        a2_db=rng.uniform(*ranges.a2_db, size=N_JOINTS),
+        phase1=rng.uniform(0.0, 2 * np.pi, size=N_JOINTS),
+        phase2=rng.uniform(0.0, 2 * np.pi, size=N_JOINTS),
+    )
+    return EpisodeParams(inertia, damping, stiffness, precision, shifts, tremor)
+
+
+def nominal_episode_params(n_cables: int, tremor: TremorParams) -> EpisodeParams:
+    """Unrandomised physics (nominal anatomy, exact actuators) with the given tremor."""
+    return EpisodeParams(
+        I_NOMINAL.copy(), D_NOMINAL.copy(), K_NOMINAL.copy(), np.ones(n_cables), np.zeros((n_cables, 3)), tremor
+    )

@@ -1,0 +1,124 @@
+"""The reward: the paper's five terms and weights (Endrei et al. 2025 §2.2.3, eq. 12–17), repaired.
+
+``r = 0.5·r_axis + 0.9·r_torque + 0.05·r_force + 0.05·r_smooth + 0.5·r_unwanted``, batched over N
+environments. Inputs per step: tremor torque τ_t and exoskeleton torque τ_x [N, 7] (N·m, joint
+order ``pipeline.arm.JOINTS``), the tremor-axis mask [N, 7], the delivered forces F of this step
+and the two before [N, 7] (N), the actuator limits F_max [7] (N). The residual on an axis is
+τ_r = τ_t + τ_x. With ``A`` the tremor axes (n_A = |A| ≥ 1) and ``U`` the others:
+
+| term | here | paper | why we depart |
+| --- | --- | --- | --- |
+| r_axis | (1/n_A)·#{i∈A : abs(τ_r,i) < abs(τ_t,i)} ∈ [0, 1] | eq. 13: w_a·n_a, n_a = number of axes *with tremor* | the paper's term is a constant: it pays for nothing. Ours counts axes whose torque is actually reduced; zero force earns 0 |
+| r_torque | (exp(−ρ) − e⁻¹)/(1 − e⁻¹), ρ = mean_A (abs(τ_r,i) + ε_i)/(abs(τ_t,i) + ε_i) | eq. 14: exp(−ρ) with ε = 0 | eq. 14 pays e⁻¹ ≈ 0.37 for zero force and divides by zero where the tremor crosses 0. Ours: exactly 0 for zero force, → 1 for full cancellation of a large tremor, < 0 (≥ −0.58) for making it worse (also torque added where the tremor is near 0); ε_i = ``torque_eps``·max tremor torque_i |
+| r_force | exp(−ΣF/(F_e + F_s)) − 1 ∈ (−1, 0] | eq. 15: exp(−ΣF/(F_e+F_s)) | shifted by −1 so that zero force is 0, not a pay-out; same gradient |
+| r_smooth | −mean_i ((F_i − 2F_i⁻¹ + F_i⁻²)/(2·F_max,i))² ∈ [−1, 0] | eq. 16: +(1/(N·(F_e+F_s)/2))·Σ(jerk)², added with + | eq. 16 *rewards* jerk (a positive sum added to the reward) and mixes N² with N. Ours penalises the normalised second difference of the force (jerk at fixed dt): smoother is better, 0 is the best |
+| r_unwanted | exp(−Σ_U abs(τ_x,i)/s_u) − 1 ∈ (−1, 0] | eq. 17: exp(−Σ_U r_i/((F_e+F_s)/2)) | eq. 17 divides N·m by N and pays 1 for doing nothing; ours uses a torque scale s_u = ``unwanted_scale`` N·m and is 0 for no interference |
+
+F_e, F_s: the elbow and shoulder actuator limits (the largest of each), as in the paper. Every term
+is 0 when the exoskeleton does nothing, so a zero-force policy earns a return of exactly 0 and
+anything above 0 is suppression paid for by effort, jerk and interference. The paper also weights
+r_axis twice (w_a inside eq. 13 and in eq. 12); we weight it once. Forces before the episode's
+first step are zero (the device starts relaxed).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+TERMS: tuple[str, ...] = ("axis", "torque", "force", "smooth", "unwanted")
+_E_INV = float(np.exp(-1.0))
+_TORQUE_GAIN = 1.0 / (1.0 - _E_INV)
+
+
+@dataclass
+class RewardConfig:
+    """Weights of the five terms (the paper's) and the normalisers that keep each bounded."""
+
+    w_axis: float = 0.5
+    w_torque: float = 0.9
+    w_force: float = 0.05
+    w_smooth: float = 0.05
+    w_unwanted: float = 0.5
+    torque_eps: float = 0.05  # ε_i of r_torque as a fraction of axis i's maximum tremor torque
+    unwanted_scale: float = 2.5  # s_u, N·m of torque on non-tremor axes that costs 1 − e⁻¹ of w_unwanted
+
+    def __post_init__(self) -> None:
+        if self.torque_eps <= 0 or self.unwanted_scale <= 0:
+            raise ValueError("reward.torque_eps and reward.unwanted_scale must be > 0")
+
+
+class Reward:
+    """Batched reward: ``reward(...) -> (r [N], {term: [N]})`` (unweighted terms; see module table)."""
+
+    def __init__(self, config: RewardConfig, f_max: np.ndarray, max_tremor_torque: np.ndarray, f_elbow: float, f_shoulder: float):
+        self.config = config
+        self.weights = np.array([getattr(config, f"w_{t}") for t in TERMS])
+        self.eps = config.torque_eps * np.asarray(max_tremor_torque, dtype=float)  # [7] N·m
+        self.inv_jerk_scale = 1.0 / (2.0 * np.asarray(f_max, dtype=float))  # [7] 1/N
+        self.inv_force_scale = 1.0 / (f_elbow + f_shoulder)
+        self.inv_unwanted = 1.0 / config.unwanted_scale
+        self._mask = None
+        self._scratch = None  # per-step work arrays, sized for the last N
+
+    def _weights_for(self, mask: np.ndarray) -> np.ndarray:
+        """[..., 5, 7] per-axis weights of the five sums (normalisers and signs folded in)."""
+        m = mask.astype(float)
+        inv_n = 1.0 / np.maximum(m.sum(axis=-1, keepdims=True), 1.0)
+        w = np.empty(mask.shape[:-1] + (5, mask.shape[-1]))
+        w[..., 0, :] = m * inv_n  # share of tremor axes reduced
+        w[..., 1, :] = m * inv_n  # ρ
+        w[..., 2, :] = -self.inv_force_scale  # −ΣF/(F_e + F_s)
+        w[..., 3, :] = -(self.inv_jerk_scale**2) / mask.shape[-1]  # −mean normalised jerk²
+        w[..., 4, :] = (m - 1.0) * self.inv_unwanted  # −Σ_U abs(τ_x)/s_u
+        return w
+
+    def __call__(
+        self,
+        tau_tremor: np.ndarray,
+        tau_exo: np.ndarray,
+        mask: np.ndarray,
+        forces: np.ndarray,
+        forces_prev: np.ndarray,
+        forces_prev2: np.ndarray,
+    ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """Reward [N] and the unweighted terms {name: [N]} for one step of N envs (module table).
+
+        ``mask`` [7] or [N, 7] bool tremor axes (its weights are cached while the same array is passed).
+        """
+        reward, terms = self.compute(tau_tremor, tau_exo, mask, forces, forces_prev, forces_prev2)
+        return reward, dict(zip(TERMS, terms.T))
+
+    def compute(
+        self,
+        tau_tremor: np.ndarray,
+        tau_exo: np.ndarray,
+        mask: np.ndarray,
+        forces: np.ndarray,
+        forces_prev: np.ndarray,
+        forces_prev2: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """As ``__call__``, with the terms as one fresh array [N, 5] (columns in ``TERMS`` order)."""
+        if mask is not self._mask:
+            self._mask, self._w = mask, self._weights_for(mask)
+        n = tau_tremor.shape[0]
+        if self._scratch is None or self._scratch[0].shape[0] != n:
+            self._scratch = (np.empty((n, 5, tau_tremor.shape[1])), np.empty_like(tau_tremor), np.empty_like(tau_tremor))
+        per_axis, abs_t, abs_r = self._scratch
+        np.abs(tau_tremor, out=abs_t)
+        np.abs(np.add(tau_tremor, tau_exo, out=abs_r), out=abs_r)
+        np.less(abs_r, abs_t, out=per_axis[:, 0])
+        np.divide(np.add(abs_r, self.eps, out=abs_r), np.add(abs_t, self.eps, out=abs_t), out=per_axis[:, 1])
+        per_axis[:, 2] = forces
+        jerk = np.subtract(forces, np.multiply(forces_prev, 2.0, out=abs_t), out=abs_t)
+        np.add(jerk, forces_prev2, out=jerk)
+        np.multiply(jerk, jerk, out=per_axis[:, 3])
+        np.abs(tau_exo, out=per_axis[:, 4])
+        out = np.multiply(per_axis, self._w, out=per_axis).sum(axis=2)  # [N, 5]
+        torque = out[:, 1]
+        np.exp(np.negative(torque, out=torque), out=torque)
+        np.multiply(np.subtract(torque, _E_INV, out=torque), _TORQUE_GAIN, out=torque)
+        np.expm1(out[:, 2], out=out[:, 2])
+        np.expm1(out[:, 4], out=out[:, 4])
+        return out @ self.weights, out

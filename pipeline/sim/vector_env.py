@@ -1,0 +1,508 @@
+"""The batched arm–tremor–exoskeleton environment: N episodes stepped as arrays.
+
+Factory (used by training and evaluation)::
+
+    make_vector_env(references, sim_cfg, num_envs, ranges="train", seed=0, case=None,
+                    assignment=None) -> TremorExoVectorEnv
+
+``references``: a list of ``Reference`` (``pipeline.sim.references.load_references``), or paths;
+``sim_cfg``: the ``sim`` section of ``params.yaml`` (a dict, or a typed config with ``.env``,
+``.exo`` ...); ``ranges``: ``"train" | "test"`` randomisation ranges (model-facts §4); ``seed``:
+the seed of every episode's randomisation; ``case``: tremor axes, e.g. ``"SAA-EFE"`` (default
+``sim.env.tremor_axes``); ``assignment``: how recordings are given to envs — ``"random"`` (each
+episode draws one, from its episode rng: training), ``"cyclic"`` (env i's e-th episode plays
+recording (i + e·N) mod R: evaluation, every recording equally often) or ``"fixed"`` (env i always
+plays recording i mod R); default ``sim.env.assignment``.
+
+Physics of one step of env i at step k of its episode (recording with T samples, T − 1 steps, the
+pose at step k is ``q_ref[k] + q``, joint order ``pipeline.arm.JOINTS``, rad)::
+
+    F      = clip((a + 1)/2, 0, 1) · F_max · precision           (N, delivered; a the action ∈ [−1, 1]⁷)
+    τ_exo  = M(q_ref[k] + q, shifts) · F                          (N·m; M from pipeline.sim.exo)
+    τ      = τ_tremor[k] + τ_exo                                  (N·m, held over dt)
+    x      ← Ad·x + Bd·τ            twin: x_free ← Ad·x_free + Bd·τ_tremor[k]
+
+with x = [q, q̇] carried across steps (exact ZOH, ``pipeline.sim.anatomy``). The twin is the same
+episode without the exoskeleton (deviation_free, hand_pos_free in info). An episode ends
+``truncated`` at its recording's end; ``terminated`` only if the deviation diverges (non-finite or
+beyond ``max_deviation_deg``).
+
+Autoreset: gymnasium's SAME_STEP mode (``metadata["autoreset_mode"] = AutoresetMode.SAME_STEP``).
+Where an episode ended, the returned obs is already the *new* episode's first observation, and
+``info["final_obs"]`` [N, dim] holds the ended episode's last one (rows valid where
+``info["_final_obs"]``; both keys present only on steps where some episode ended). All other info
+entries describe the step just taken (so the last step of an ended episode is fully reported):
+
+| key | shape | meaning |
+| --- | --- | --- |
+| tremor_torque | [N, 7] N·m | tremor torque applied over this step |
+| exo_torque | [N, 7] N·m | exoskeleton torque applied over this step |
+| deviation, deviation_free | [N, 7] rad | q after the step, with the exoskeleton / the twin without |
+| q_ref | [N, 7] rad | reference pose after the step |
+| forces | [N, 7] N | delivered forces of this step |
+| hand_pos, hand_pos_free | [N, 3] m | hand centre of mass after the step, torso frame |
+| tremor_mask | [N, 7] bool | tremor axes |
+| group, reference_index, step, episode | [N] int | movement group, recording, step index k, episode counter |
+| reward_terms | {axis, torque, force, smooth, unwanted: [N]} | unweighted terms (``pipeline.sim.reward``) |
+
+Seeding: every episode's randomisation (recording choice, anatomy, actuator precision and shifts,
+tremor, sensor noise) comes from ``np.random.default_rng([seed, env index, episode counter])``,
+which never sees an action: the same seed (with the same ``num_envs`` and ``assignment``) gives
+every controller the same recordings, parameters and tremor realisations (paired evaluation).
+
+Public, non-privileged attributes controllers may read: ``num_envs``, ``dt`` (s), ``f_max`` [n] N,
+``n_cables``, ``tremor_mask`` [7] bool, ``case``, ``episode_step`` [N], ``exo`` (the nominal cable
+geometry), ``nominal_anatomy`` (I, D, K), ``max_tremor_torque`` [7] N·m, ``obs_buffer`` (``view(obs,
+block)``), ``observation_layout()``, ``config`` (EnvConfig). ``forces(actions)`` maps actions to N.
+
+``privileged()`` hands a controller what it may not observe (the oracle uses it): the tremor
+torque of the step about to be taken, the torque matrix at the current pose with the true shifts,
+the precision, the true deviation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from pipeline.arm import MEASURED_JOINTS, N_JOINTS, SHOULDER_CENTRE
+from pipeline.config import PARAMS_FILE, typed
+from pipeline.errors import ConfigError
+from pipeline.sim.anatomy import JointDynamics
+from pipeline.sim.exo import CableExo
+from pipeline.sim.observation import (
+    ANGLE_SCALE,
+    CABLE_SCALE,
+    POSITION_SCALE,
+    RATE_SCALE,
+    ObservationBuffer,
+    ObservationConfig,
+    joint_features,
+)
+from pipeline.sim.physics import PhysicsConfig, physics_config
+from pipeline.sim.randomisation import sample_episode_params
+from pipeline.sim.references import Reference, load_references
+from pipeline.sim.reward import TERMS, Reward, RewardConfig
+from pipeline.sim.tremor import TremorGenerator, axis_mask
+
+ASSIGNMENTS = ("random", "cyclic", "fixed")
+_N_MEAS = len(MEASURED_JOINTS)
+
+
+@dataclass
+class EnvConfig:
+    """``sim.env`` (conf/sim/env/default.yaml)."""
+
+    tremor_axes: str = "EFE"  # case string: axes of JOINTS joined by '-'
+    assignment: str = "random"  # random | cyclic | fixed (module docstring)
+    max_deviation_deg: float = 360.0  # |q| beyond this (or non-finite) ends the episode as terminated: a guard
+    observation: ObservationConfig = field(default_factory=ObservationConfig)
+    reward: RewardConfig = field(default_factory=RewardConfig)
+
+    def __post_init__(self) -> None:
+        if self.assignment not in ASSIGNMENTS:
+            raise ValueError(f"env.assignment must be one of {ASSIGNMENTS}, got {self.assignment!r}")
+        axis_mask(self.tremor_axes)
+
+
+@dataclass
+class SimParts:
+    """The typed ``sim`` section: the environment's ``env`` and H4's physics (``pipeline.sim.physics``)."""
+
+    env: EnvConfig
+    physics: PhysicsConfig
+
+
+def sim_parts(sim_cfg: Any = None, source: str | Path = PARAMS_FILE) -> SimParts:
+    """Typed parts from the ``sim`` section: a dict (params.yaml ``sim``), ``SimParts``, or None (defaults).
+
+    Unknown keys, wrong types and impossible values raise ConfigError naming ``source``.
+    """
+    if isinstance(sim_cfg, SimParts):
+        return sim_cfg
+    sim = dict(sim_cfg or {})
+    env = sim.get("env")
+    try:
+        env = env if isinstance(env, EnvConfig) else typed(EnvConfig, env or {}, source, "sim.env")
+        physics = physics_config({k: v for k, v in sim.items() if k != "env"}, source)
+    except ValueError as exc:
+        raise ConfigError(source, f"invalid configuration sim: {exc}") from None
+    return SimParts(env, physics)
+
+
+class _Step(NamedTuple):
+    """One step of N envs (``TremorExoVectorEnv._advance``): fresh arrays that later steps never modify."""
+
+    obs: np.ndarray  # [N, dim] float32
+    reward: np.ndarray  # [N]
+    terminated: np.ndarray  # [N] bool
+    truncated: np.ndarray  # [N] bool
+    tremor_torque: np.ndarray  # [N, 7] N·m
+    exo_torque: np.ndarray  # [N, 7] N·m
+    state: np.ndarray  # [N, 14, 2] [q; q̇] after the step, arm (col 0) and twin (col 1)
+    q_ref: np.ndarray  # [N, 7] rad
+    forces: np.ndarray  # [N, n] N
+    joints: np.ndarray  # [2N, 4, 3] m: joint points of the arms, then of the twins
+    terms: np.ndarray  # [N, 5] unweighted reward terms, ``reward.TERMS`` order
+    step: np.ndarray  # [N] step index k of this step
+
+
+def _lengths(geo: Any, n: int | None = None) -> np.ndarray:
+    """[n, cables] cable lengths ‖p1 − p2‖ (m) of the first ``n`` poses of an ``ExoGeometry``."""
+    d = geo.anchors[:n] - geo.attachments[:n]
+    return np.sqrt((d * d).sum(axis=-1))
+
+
+class TremorExoVectorEnv(VectorEnv):
+    """N arm–tremor–exoskeleton episodes stepped as arrays (module docstring).
+
+    ``autoreset=False`` (used by the single env) leaves ended episodes for ``reset_envs``.
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": ["rgb_array"], "render_fps": 40}
+
+    def __init__(
+        self,
+        references: Sequence[Reference],
+        num_envs: int,
+        parts: SimParts,
+        ranges: str = "train",
+        seed: int = 0,
+        case: str | None = None,
+        assignment: str | None = None,
+        autoreset: bool = True,
+        render_mode: str | None = None,
+    ):
+        if not references:
+            raise ValueError("no reference recordings")
+        if num_envs < 1:
+            raise ValueError(f"num_envs must be >= 1, got {num_envs}")
+        phys = parts.physics
+        bad = [r.name for r in references if not np.isclose(r.dt, phys.dt)]
+        if bad:
+            raise ValueError(f"references {bad[:3]} have a step of {references[0].dt} s, the simulation sim.dt={phys.dt} s")
+        cfg = parts.env
+        self.config = cfg
+        self.parts = parts
+        self.references = list(references)
+        self.num_envs = int(num_envs)
+        self.dt = float(phys.dt)
+        if ranges not in ("train", "test"):
+            raise ValueError(f"ranges must be 'train' or 'test', got {ranges!r}")
+        self.ranges_name = ranges
+        self.ranges = getattr(phys.randomisation, ranges)
+        self.case = case or cfg.tremor_axes
+        self.tremor_mask = axis_mask(self.case)
+        self.assignment = assignment or cfg.assignment
+        if self.assignment not in ASSIGNMENTS:
+            raise ValueError(f"assignment must be one of {ASSIGNMENTS}, got {self.assignment!r}")
+        self.autoreset = autoreset
+        self.render_mode = render_mode
+        self.seed_value = int(seed)
+
+        self.exo = CableExo(phys.exo, hand_length=phys.body.hand_length)
+        self.f_max = self.exo.f_max
+        self.n_cables = self.exo.n_cables
+        self.nominal_anatomy = phys.anatomy.matrices()
+        self.tremor = TremorGenerator(phys.tremor)
+        self.max_tremor_torque = self.tremor.max_torque
+        elbow = self.f_max[self.exo.attachment_body == 2]
+        shoulder = self.f_max[self.exo.attachment_body != 2]
+        self.reward_fn = Reward(
+            cfg.reward,
+            self.f_max,
+            self.max_tremor_torque,
+            float(elbow.max()) if elbow.size else 0.0,
+            float(shoulder.max()) if shoulder.size else 0.0,
+        )
+        self.max_deviation = np.deg2rad(cfg.max_deviation_deg)
+
+        # concatenated references: sample k of env i is row offset[i] + k
+        self._ref_len = np.array([r.n_samples for r in self.references])
+        self._ref_start = np.concatenate([[0], np.cumsum(self._ref_len)[:-1]])
+        self._q_ref = np.concatenate([r.q_ref for r in self.references])
+        self._qd_ref = np.concatenate([r.qd_ref for r in self.references])
+        self._ref_group = np.array([r.group for r in self.references])
+        max_len = int(self._ref_len.max())
+
+        n, nc = self.num_envs, self.n_cables
+        self.obs_buffer = ObservationBuffer(cfg.observation, n, self.exo.names)
+        self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, (self.obs_buffer.dim,), np.float32)
+        self.single_action_space = gym.spaces.Box(-1.0, 1.0, (nc,), np.float32)
+        self.observation_space = batch_space(self.single_observation_space, n)
+        self.action_space = batch_space(self.single_action_space, n)
+        self._sensor = cfg.observation.mode == "sensor"
+        self._cable_zero = _lengths(self.exo.evaluate(np.zeros((1, N_JOINTS))))[0]  # m, at the zero pose
+
+        self.dynamics = JointDynamics(self.dt, *self.nominal_anatomy, n=n)
+        self.dynamics.phi = np.array(self.dynamics.phi)  # writable for n = 1 too (reset re-discretises rows)
+        self._z = np.zeros((n, 21, 2))  # [x; τ] for the controlled arm (col 0) and the twin (col 1)
+        self._tremor_seq = np.zeros((n, max_len, N_JOINTS))
+        self._noise = np.zeros((n, max_len, 2 * _N_MEAS))
+        self._precision = np.ones((n, nc))
+        self._shifts = np.zeros((n, nc, 3))
+        self._ref = np.zeros(n, dtype=np.int64)
+        self._start = np.zeros(n, dtype=np.int64)
+        self._last = np.ones(n, dtype=np.int64)  # number of steps of the episode (T − 1)
+        self._k = np.zeros(n, dtype=np.int64)
+        self._episode = np.zeros(n, dtype=np.int64)
+        self._f1 = np.zeros((n, nc))  # delivered forces of the last two steps
+        self._f2 = np.zeros((n, nc))
+        self._matrix = np.zeros((n, N_JOINTS, nc))  # torque matrix at the current pose
+        self._q2 = np.zeros((2 * n, N_JOINTS))
+        self._shifts2 = np.zeros((2 * n, nc, 3))  # attachment shifts of the arm and (the same) of its twin
+        self._arange = np.arange(n)
+        self._mask_b = np.broadcast_to(self.tremor_mask, (n, N_JOINTS))
+        self._episode_info: dict[str, np.ndarray] = {}  # per-episode info entries (reset_envs)
+        self._scratch = {"d": np.zeros((n, nc, 3)), "len": np.zeros((n, nc)), "pts": np.zeros((n, 4, 3)), "meas": np.zeros((n, _N_MEAS))}
+        self._renderer = None
+        self._renderer_shifts = None
+
+    # ----------------------------------------------------------------------------------- seeding
+    def _episode_rng(self, i: int) -> np.random.Generator:
+        return np.random.default_rng([self.seed_value, int(i), int(self._episode[i])])
+
+    def _choose_reference(self, i: int, rng: np.random.Generator) -> int:
+        r, e = len(self.references), int(self._episode[i])
+        if self.assignment == "random":
+            return int(rng.integers(r))
+        if self.assignment == "cyclic":
+            return (i + e * self.num_envs) % r
+        return i % r
+
+    # ------------------------------------------------------------------------------------ resets
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Reset every env; a ``seed`` restarts the episode counters (same seed → same episodes)."""
+        if seed is not None:
+            self.seed_value = int(seed)
+            self._episode[:] = 0
+        self.reset_envs(self._arange)
+        return self.obs_buffer.data.copy(), self._reset_info()
+
+    def _reset_info(self) -> dict[str, Any]:
+        return {"q_ref": self._q_ref[self._start + self._k], **self._copy_episode_info()}
+
+    def _update_episode_info(self) -> None:
+        """The info entries that change only at a reset (``_copy_episode_info`` hands out copies)."""
+        self._episode_info = {
+            "tremor_mask": self._mask_b.copy(),
+            "group": self._ref_group[self._ref],
+            "reference_index": self._ref.copy(),
+            "episode": self._episode - 1,  # 0 for the first episode after reset(seed)
+        }
+
+    def _copy_episode_info(self) -> dict[str, np.ndarray]:
+        """Fresh copies: every call returns new info data (gymnasium's contract; its checker tests it)."""
+        e = self._episode_info
+        return {
+            "tremor_mask": e["tremor_mask"].copy(),
+            "group": e["group"].copy(),
+            "reference_index": e["reference_index"].copy(),
+            "episode": e["episode"].copy(),
+        }
+
+    def reset_envs(self, ids: np.ndarray) -> None:
+        """Start a new episode in envs ``ids`` (their episode counters advance after)."""
+        ids = np.asarray(ids, dtype=np.int64)
+        if ids.size == 0:
+            return
+        anatomy = []
+        for i in ids:
+            rng = self._episode_rng(i)
+            ref = self._choose_reference(int(i), rng)
+            n_steps = int(self._ref_len[ref]) - 1
+            ep = sample_episode_params(rng, self.ranges, self.n_cables, self.nominal_anatomy)
+            self._ref[i], self._start[i], self._last[i] = ref, self._ref_start[ref], n_steps
+            self._tremor_seq[i, :n_steps] = self.tremor.episode(rng, n_steps, self.dt, self.tremor_mask, ep.tremor)
+            self._tremor_seq[i, n_steps:] = 0.0
+            self._precision[i] = ep.precision
+            self._shifts[i] = ep.shifts
+            self._shifts2[i] = self._shifts2[self.num_envs + i] = ep.shifts
+            noise = rng.standard_normal((n_steps + 1, 2 * _N_MEAS))
+            noise[:, :_N_MEAS] *= np.deg2rad(self.config.observation.angle_noise_deg)
+            noise[:, _N_MEAS:] *= self.config.observation.rate_noise
+            self._noise[i, : n_steps + 1] = noise
+            anatomy.append((ep.inertia, ep.damping, ep.stiffness))
+        self.dynamics.set(ids, *(np.stack([a[j] for a in anatomy]) for j in range(3)))
+        self._z[ids] = 0.0
+        self._k[ids] = 0
+        self._f1, self._f2 = self._f1.copy(), self._f2.copy()  # the last step's info["forces"] is _f1: not in place
+        self._f1[ids] = 0.0
+        self._f2[ids] = 0.0
+        self._episode[ids] += 1
+        self._update_episode_info()
+
+        ob = self.obs_buffer
+        ob.fill(ids, "force", 0.0)
+        q_abs = self._q_ref[self._start[ids]]
+        geo = self.exo.evaluate(q_abs, self._shifts[ids])
+        self._matrix[ids] = geo.matrix
+        if self._sensor:
+            ang, rate = self._measure(ids)
+            ob.fill(ids, "angle", ang)
+            ob.fill(ids, "rate", rate)
+            ob.fill(ids, "mask", self._mask_b[ids].astype(np.float32))
+        else:
+            ob.fill(ids, "tremor", 0.0)
+            ob.fill(ids, "cable", (_lengths(geo) - self._cable_zero) / CABLE_SCALE)
+            ob.fill(ids, "joint", joint_features(geo.joints))
+
+    # -------------------------------------------------------------------------------- geometry
+    def _measure(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """IMU-like measured angles and rates [n, 5] (normalised) of envs ``ids`` at their step."""
+        row = self._start[ids] + self._k[ids]
+        x = self._z[ids, :14, 0]
+        noise = self._noise[ids, self._k[ids]]
+        ang = self._q_ref[row, :_N_MEAS] + x[:, :_N_MEAS] + noise[:, :_N_MEAS]
+        rate = self._qd_ref[row, :_N_MEAS] + x[:, N_JOINTS : N_JOINTS + _N_MEAS] + noise[:, _N_MEAS:]
+        return ang / ANGLE_SCALE, rate / RATE_SCALE
+
+    # -------------------------------------------------------------------------------------- step
+    def forces(self, actions: np.ndarray) -> np.ndarray:
+        """Commanded forces [N, n] N from actions in [−1, 1] (clipped)."""
+        u = (np.asarray(actions, dtype=float) + 1.0) * 0.5
+        return np.minimum(np.maximum(u, 0.0, out=u), 1.0, out=u) * self.f_max
+
+    def step(self, actions: np.ndarray):
+        obs, reward, terminated, truncated, info = self.advance(actions)
+        done = terminated | truncated
+        if self.autoreset and done.any():
+            info["final_obs"] = obs
+            info["_final_obs"] = done
+            ids = np.flatnonzero(done)
+            self.reset_envs(ids)
+            obs = self.obs_buffer.data.copy()
+        return obs, reward, terminated, truncated, info
+
+    def advance(self, actions: np.ndarray):
+        """One step of every env without autoreset: (obs, reward, terminated, truncated, info)."""
+        step = self._advance(actions)
+        return step.obs, step.reward, step.terminated, step.truncated, self._step_info(step)
+
+    def _advance(self, actions: np.ndarray) -> _Step:
+        """The step of every env (module docstring), as fresh arrays that later steps never modify."""
+        n, k = self.num_envs, self._k
+        f = np.add(actions, 1.0, dtype=float)  # delivered forces, as ``forces(actions) * precision``
+        np.multiply(f, 0.5, out=f)
+        np.minimum(np.maximum(f, 0.0, out=f), 1.0, out=f)
+        np.multiply(np.multiply(f, self.f_max, out=f), self._precision, out=f)
+        tau_exo = np.matmul(self._matrix, f[:, :, None])[:, :, 0]
+        tau_t = self._tremor_seq[self._arange, k]
+        z = self._z
+        np.add(tau_t, tau_exo, out=z[:, 14:, 0])
+        z[:, 14:, 1] = tau_t
+        state = np.matmul(self.dynamics.phi, z)  # [N, 14, 2]: x of the arm (col 0) and of the twin (col 1)
+        z[:, :14] = state
+        k += 1
+
+        x, x_free = state[:, :N_JOINTS, 0], state[:, :N_JOINTS, 1]
+        q_ref = self._q_ref[self._start + k]
+        q2 = self._q2  # poses of the arm [:N] and of its twin [N:], one kinematics call for both
+        np.add(q_ref, x, out=q2[:n])
+        np.add(q_ref, x_free, out=q2[n:])
+        geo = self.exo.evaluate(q2, self._shifts2)
+        self._matrix = geo.matrix[:n]
+
+        reward, terms = self.reward_fn.compute(tau_t, tau_exo, self.tremor_mask, f, self._f1, self._f2)
+        self._f2, self._f1 = self._f1, f
+
+        ob, tmp = self.obs_buffer, self._scratch
+        np.divide(f, self.f_max, out=ob.slot("force"))
+        if self._sensor:
+            noise = self._noise[self._arange, k]
+            a = np.add(q_ref[:, :_N_MEAS], x[:, :_N_MEAS], out=tmp["meas"])
+            np.divide(np.add(a, noise[:, :_N_MEAS], out=a), ANGLE_SCALE, out=ob.slot("angle"))
+            v = np.add(self._qd_ref[self._start + k, :_N_MEAS], state[:, N_JOINTS : N_JOINTS + _N_MEAS, 0], out=a)
+            np.divide(np.add(v, noise[:, _N_MEAS:], out=v), RATE_SCALE, out=ob.slot("rate"))
+        else:
+            np.divide(tau_t, self.max_tremor_torque, out=ob.slot("tremor"))
+            d = np.subtract(geo.anchors[:n], geo.attachments[:n], out=tmp["d"])
+            length = np.sqrt(np.multiply(d, d, out=d).sum(axis=-1, out=tmp["len"]), out=tmp["len"])
+            np.divide(np.subtract(length, self._cable_zero, out=length), CABLE_SCALE, out=ob.slot("cable"))
+            p = np.subtract(geo.joints[:n], SHOULDER_CENTRE, out=tmp["pts"])
+            np.divide(p, POSITION_SCALE, out=ob.slot("joint").reshape(p.shape))
+        obs = ob.advance()
+
+        terminated = np.abs(x).max(axis=1) <= self.max_deviation
+        np.logical_not(terminated, out=terminated)  # NaN compares False: terminated
+        truncated = (k >= self._last) & ~terminated
+        return _Step(obs, reward, terminated, truncated, tau_t, tau_exo, state, q_ref, f, geo.joints, terms, k - 1)
+
+    def _step_info(self, s: _Step) -> dict[str, Any]:
+        """The batched info of a step (module docstring table): new arrays, never modified later."""
+        n = self.num_envs
+        return {
+            "tremor_torque": s.tremor_torque,
+            "exo_torque": s.exo_torque,
+            "deviation": s.state[:, :N_JOINTS, 0],
+            "deviation_free": s.state[:, :N_JOINTS, 1],
+            "q_ref": s.q_ref,
+            "forces": s.forces,
+            "hand_pos": s.joints[:n, 3],
+            "hand_pos_free": s.joints[n:, 3],
+            **self._copy_episode_info(),
+            "step": s.step,
+            "reward_terms": dict(zip(TERMS, s.terms.T)),
+        }
+
+    # ------------------------------------------------------------------------------ controllers
+    @property
+    def episode_step(self) -> np.ndarray:
+        """[N] steps taken in each env's current episode (0 right after a reset)."""
+        return self._k.copy()
+
+    def privileged(self) -> dict[str, np.ndarray]:
+        """What no observation holds, for privileged controllers (the oracle) and diagnostics."""
+        return {
+            "tremor_torque": self._tremor_seq[self._arange, self._k].copy(),  # N·m, the step about to be taken
+            "torque_matrix": self._matrix.copy(),  # [N, 7, n] N·m/N at the current pose, true shifts
+            "precision": self._precision.copy(),
+            "deviation": self._z[:, :N_JOINTS, 0].copy(),
+            "velocity": self._z[:, N_JOINTS:14, 0].copy(),
+            "q_ref": self._q_ref[self._start + self._k],
+        }
+
+    def observation_layout(self) -> list[str]:
+        return self.obs_buffer.layout()
+
+    # ---------------------------------------------------------------------------------- render
+    def render(self):
+        """(RGB frame [H, W, 3] uint8 of env 0,) from pybullet's software renderer."""
+        from pipeline.sim.bullet import ArmScene
+
+        if self._renderer is None or not np.array_equal(self._renderer_shifts, self._shifts[0]):
+            if self._renderer is not None:
+                self._renderer.close()  # a new episode moved the attachments: rebuild the scene
+            self._renderer = ArmScene(self.exo, self.parts.physics.body, self._shifts[0])
+            self._renderer_shifts = self._shifts[0].copy()
+        q_abs = self._q_ref[self._start[0] + self._k[0]] + self._z[0, :N_JOINTS, 0]
+        return (self._renderer.render(q_abs, self._f1[0]),)
+
+    def close_extras(self, **kwargs) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+def make_vector_env(
+    references: Sequence[Reference] | Sequence[str | Path] | str | Path,
+    sim_cfg: Any = None,
+    num_envs: int | None = None,
+    ranges: str = "train",
+    seed: int = 0,
+    case: str | None = None,
+    assignment: str | None = None,
+    **kwargs: Any,
+) -> TremorExoVectorEnv:
+    """The batched environment (module docstring). ``num_envs`` defaults to one per recording."""
+    if isinstance(references, (str, Path)) or (references and not isinstance(references[0], Reference)):
+        references = load_references(references)  # type: ignore[arg-type]
+    refs = list(references)  # type: ignore[arg-type]
+    return TremorExoVectorEnv(refs, num_envs or len(refs), sim_parts(sim_cfg), ranges, seed, case, assignment, **kwargs)

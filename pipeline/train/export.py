@@ -1,0 +1,134 @@
+"""The deployable controller: one TorchScript file, observation in, actuator forces in newtons out.
+
+``controller.pt`` wraps the trained SALE state encoder and the actor with the observation
+normalisation and the action mapping of the environment::
+
+    x  = (obs - obs_offset) / obs_scale          # the agent's input, as during training
+    zs = encoder(x)                               # SALE state embedding
+    a  = actor(x, zs)                             # in [-1, 1] per actuator
+    F  = clamp((a + 1) / 2 * f_max, 0, f_max)     # N, per actuator
+
+It needs nothing but ``torch`` (``torch.jit.load(path)``), takes ``[obs_dim]`` or ``[batch, obs_dim]``
+float32 and returns forces of the same leading shape. ``extra_files['meta.json']`` describes it
+(observation size and mode, actuator limits, case).
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from pipeline.io import atomic_path
+
+META_FILE = "meta.json"
+
+
+class Controller(nn.Module):
+    """Encoder + actor + observation normalisation + action-to-force mapping (see module doc)."""
+
+    def __init__(self, encoder: nn.Module, actor: nn.Module, f_max: np.ndarray,
+                 obs_offset: np.ndarray | None = None, obs_scale: np.ndarray | None = None):
+        super().__init__()
+        self.encoder = encoder
+        self.actor = actor
+        f_max_t = torch.as_tensor(np.asarray(f_max, dtype=np.float32))
+        n_obs = None if obs_offset is None else len(obs_offset)
+        self.register_buffer("f_max", f_max_t)
+        self.register_buffer("obs_offset", torch.zeros(n_obs or 1) if obs_offset is None
+                             else torch.as_tensor(np.asarray(obs_offset, dtype=np.float32)))
+        self.register_buffer("obs_inv_scale", torch.ones(n_obs or 1) if obs_scale is None
+                             else 1.0 / torch.as_tensor(np.asarray(obs_scale, dtype=np.float32)))
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        x = (obs - self.obs_offset) * self.obs_inv_scale
+        single = x.dim() == 1
+        if single:
+            x = x.unsqueeze(0)
+        zs = self.encoder(x)
+        action = self.actor(x, zs)
+        forces = torch.clamp((action + 1.0) * 0.5 * self.f_max, min=torch.zeros_like(self.f_max), max=self.f_max)
+        return forces.squeeze(0) if single else forces
+
+
+def script(controller: Controller, obs_dim: int) -> torch.jit.ScriptModule:
+    """TorchScript of ``controller`` (CPU, float32, eval mode, frozen)."""
+    controller = controller.to("cpu").float().eval()
+    with torch.no_grad(), warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # TorchScript is what the device loads
+        try:
+            scripted = torch.jit.script(controller)
+        except Exception:  # modules with Python-only constructs: trace both input ranks instead
+            scripted = torch.jit.trace_module(controller, {"forward": (torch.zeros(2, obs_dim),)})
+        return torch.jit.freeze(scripted.eval())
+
+
+def save(controller: Controller, obs_dim: int, path: str | Path, meta: dict[str, Any]) -> torch.jit.ScriptModule:
+    """Script ``controller`` and write it atomically to ``path`` with ``meta`` as ``meta.json``."""
+    scripted = script(controller, obs_dim)
+    meta = {"obs_dim": obs_dim, "f_max_N": controller.f_max.tolist(), **meta}
+    with atomic_path(path) as tmp, warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        torch.jit.save(scripted, str(tmp), _extra_files={META_FILE: json.dumps(meta)})
+    return scripted
+
+
+def load_meta(path: str | Path) -> dict[str, Any]:
+    """The ``meta.json`` stored in a controller file."""
+    extra = {META_FILE: ""}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        torch.jit.load(str(path), map_location="cpu", _extra_files=extra)
+    return json.loads(extra[META_FILE])
+
+
+# ----------------------------------------------------------------------------------- model dir
+ACTOR_FILE = "actor.pt"
+ENCODER_FILE = "encoder.pt"
+CONTROLLER_FILE = "controller.pt"
+CONFIG_FILE = "config.yaml"
+
+
+def controller_from_agent(agent: Any, f_max: np.ndarray) -> Controller:
+    """The agent's acting policy (its TD7 checkpoint policy, when checkpoints are on) as a Controller."""
+    modules = agent.export_modules(use_checkpoint=True)
+    return Controller(modules["encoder"], modules["actor"], f_max)
+
+
+def write_model_dir(path: str | Path, agent: Any, env: Any, resolved: dict[str, Any]) -> Path:
+    """``path/`` with actor.pt and encoder.pt (state dicts), controller.pt and config.yaml, atomically.
+
+    ``env`` is the (unwrapped) training environment: actuator limits, observation size and layout;
+    ``resolved`` the configuration the run used (written as config.yaml).
+    """
+    import yaml
+
+    from pipeline.io import atomic_dir
+
+    base = env.unwrapped if hasattr(env, "unwrapped") else env
+    f_max = np.asarray(base.f_max, dtype=np.float64)
+    obs_dim = int(base.single_observation_space.shape[0])
+    modules = agent.export_modules(use_checkpoint=True)
+    controller = Controller(modules["encoder"], modules["actor"], f_max)
+    obs_cfg = getattr(getattr(base, "config", None), "observation", None)
+    meta = {
+        "case": resolved.get("case"),
+        "obs_mode": getattr(obs_cfg, "mode", None),
+        "observation_layout": list(base.observation_layout()) if hasattr(base, "observation_layout") else None,
+        "actuators": list(getattr(base.exo, "names", [])) if hasattr(base, "exo") else None,
+        "rate_hz": 1.0 / float(base.dt) if hasattr(base, "dt") else None,
+        "input": "observation as the environment returns it (normalised), [obs_dim] or [batch, obs_dim] float32",
+        "output": "cable forces, N, clamped to [0, f_max_N]",
+    }
+    path = Path(path)
+    with atomic_dir(path) as tmp:
+        torch.save(modules["actor"].state_dict(), tmp / ACTOR_FILE)
+        torch.save(modules["encoder"].state_dict(), tmp / ENCODER_FILE)
+        save(controller, obs_dim, tmp / CONTROLLER_FILE, meta)
+        (tmp / CONFIG_FILE).write_text(yaml.safe_dump(resolved, sort_keys=False, default_flow_style=None, width=100))
+    return path

@@ -1,0 +1,111 @@
+"""Paired rollouts: every controller meets the same tremor; the TorchScript wrapper; config."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from pipeline.config import compose, typed
+from pipeline.errors import ConfigError
+from pipeline.evaluate import rollout
+from pipeline.evaluate.config import EvaluateConfig
+from pipeline.evaluate.controllers import ModelError, TorchScriptController, model_path
+from pipeline.evaluate.run import build_controller, sim_for
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _episodes(name, references, project, sim, episodes=1, case="EFE"):
+    cfg = EvaluateConfig()
+    env = rollout.make_env(references, sim_for(name, sim), case, cfg)
+    try:
+        ctrl = build_controller(name, env, case, project / "models")
+        return [ep for e in range(episodes) for ep in rollout.run_round(env, ctrl, cfg.seed + e, name, case, e, references)]
+    finally:
+        env.close()
+
+
+@pytest.fixture(scope="module")
+def runs(project, references, sim):
+    return {name: _episodes(name, references, project, sim) for name in ("none", "oracle", "classical", "td7")}
+
+
+def test_every_controller_meets_the_same_tremor_and_free_twin(runs, references):
+    base = runs["none"]
+    assert [e.recording for e in base] == [r.name for r in references]
+    for name, eps in runs.items():
+        for a, b in zip(eps, base):
+            assert a.recording == b.recording and a.steps == b.steps == len(references[0].q_ref) - 1
+            np.testing.assert_array_equal(a.tremor_torque, b.tremor_torque)
+            np.testing.assert_allclose(a.deviation_free, b.deviation_free)
+            np.testing.assert_allclose(a.hand_pos_free, b.hand_pos_free)
+
+
+def test_zero_force_leaves_the_arm_on_its_free_twin(runs):
+    for ep in runs["none"]:
+        np.testing.assert_allclose(ep.deviation, ep.deviation_free, atol=1e-12)
+        assert np.all(ep.forces == 0.0)
+
+
+def test_the_oracle_changes_the_trajectory_the_tremor_stays(runs):
+    for a, b in zip(runs["oracle"], runs["none"]):
+        assert np.abs(a.deviation - b.deviation).max() > 1e-4
+        assert np.any(a.forces > 0)
+
+
+def test_a_second_episode_draws_another_tremor(project, references, sim):
+    eps = _episodes("none", references, project, sim, episodes=2)
+    first, second = eps[: len(references)], eps[len(references):]
+    assert not np.allclose(first[0].tremor_torque, second[0].tremor_torque)
+
+
+def test_hand_reference_is_the_hand_on_the_reference_pose(runs):
+    ep = runs["none"][0]
+    free = np.linalg.norm(ep.hand_pos_free - ep.hand_ref, axis=1)
+    assert free.max() < 0.2 and free.max() > 0.0  # tremor moves the hand by millimetres–centimetres
+
+
+def test_torchscript_controller_maps_newtons_to_actions(project, references, sim):
+    env = rollout.make_env(references, sim_for("td7", sim), "EFE", EvaluateConfig())
+    ctrl = TorchScriptController(model_path(project / "models", "EFE"), env.single_observation_space.shape[0], env.f_max)
+    obs, _ = env.reset(seed=1)
+    actions = ctrl.act(obs, env)
+    assert actions.shape == (len(references), 7) and np.all(np.abs(actions) <= 1.0)
+    forces = ctrl.module(__import__("torch").as_tensor(obs)).numpy()
+    np.testing.assert_allclose(env.forces(actions), forces, rtol=1e-5, atol=1e-4)
+    env.close()
+
+
+def test_model_with_another_observation_size_is_a_clear_error(project):
+    with pytest.raises(ModelError, match="expects observations of size"):
+        TorchScriptController(model_path(project / "models", "EFE"), 12, np.full(7, 40.0))
+
+
+def test_missing_model_is_a_clear_error(project):
+    with pytest.raises(ModelError, match="no trained controller for case 'SAA'"):
+        model_path(project / "models", "SAA")
+
+
+def test_corrupt_model_is_a_clear_error(tmp_path):
+    (tmp_path / "EFE").mkdir()
+    (tmp_path / "EFE" / "controller.pt").write_bytes(b"not a model")
+    with pytest.raises(ModelError, match="cannot load TorchScript controller"):
+        TorchScriptController(model_path(tmp_path, "EFE"), 80, np.full(7, 40.0))
+
+
+def test_config_defaults_equal_conf_yaml_and_unknown_keys_fail():
+    conf = yaml.safe_load((ROOT / "conf" / "evaluate" / "default.yaml").read_text())
+    assert typed(EvaluateConfig, conf) == EvaluateConfig()
+    with pytest.raises(ConfigError, match="episodes_per_recordin"):
+        typed(EvaluateConfig, {"episodes_per_recordin": 3})
+    with pytest.raises(ConfigError, match="controllers"):
+        EvaluateConfig(controllers=["td7", "pid"])
+
+
+def test_experiment_paper_evaluates_100_episodes_on_all_15_cases():
+    params = compose(["experiment=paper"])
+    assert typed(EvaluateConfig, params["evaluate"]).episodes_per_recording == 100
+    assert len(params["cases"]) == 15

@@ -1,0 +1,112 @@
+"""The evaluate and report stages end to end on a tiny project, and their bad-input errors."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import pandas as pd
+import pytest
+from evalproject import small_params, write_params
+
+from pipeline.stages import evaluate as evaluate_stage
+from pipeline.stages import report as report_stage
+
+
+@pytest.fixture(scope="module")
+def evaluated(project, tmp_path_factory):
+    """A copy of the project after ``evaluate EFE`` and ``report``; returns (root, stdout of both)."""
+    root = tmp_path_factory.mktemp("evaluated")
+    shutil.copytree(project, root, dirs_exist_ok=True)
+    params = write_params(root, small_params(episodes_per_recording=2, gif_frames=0))
+    rc = evaluate_stage.cli(["EFE", "--params", str(params), "--root", str(root), "--no-progress"])
+    assert rc == 0
+    assert report_stage.cli(["--params", str(params), "--root", str(root)]) == 0
+    return root
+
+
+def test_evaluate_writes_metrics_episodes_and_plots(evaluated):
+    m = json.loads((evaluated / "metrics" / "EFE.json").read_text())
+    assert set(m["controllers"]) == {"td7", "none", "oracle", "classical"}
+    assert m["ranges"] == "test" and m["episodes_per_recording"] == 2 and len(m["recordings"]) == 2
+    none, oracle = m["controllers"]["none"], m["controllers"]["oracle"]
+    # zero force removes nothing and leaves the arm where the tremor puts it
+    assert none["power_reduction_pct_EFE"]["median"] == pytest.approx(0.0, abs=1e-6)
+    assert none["off_axis_torque_mean_nm"]["median"] == 0.0
+    assert oracle["power_reduction_pct_EFE"]["median"] > 50.0
+    for key in ("median", "q1", "q3", "mean", "worst5", "n"):
+        assert key in oracle["voluntary_deviation_deg"]
+    assert set(oracle["paper"]) >= {"torque_reduced_pct", "hand_reduced_pct", "hand_mean_reduction_pct", "angle_reduction_pct_EFE"}
+    eps = pd.read_csv(evaluated / "evaluation" / "EFE" / "episodes.csv")
+    assert len(eps) == 4 * 2 * 2 and set(eps["movement"]) == {"shoulder_flexion", "elbow_flexion"}
+    axis = pd.read_csv(evaluated / "plots" / "EFE" / "tremor_axis.csv")
+    assert list(axis.columns) == ["t_s", "reference_deg", "td7_deg", "none_deg", "oracle_deg", "classical_deg"]
+    assert (evaluated / "plots" / "EFE" / "td7.csv").exists()
+
+
+def test_report_writes_markdown_figures_and_summary(evaluated):
+    text = (evaluated / "reports" / "report.md").read_text()
+    assert "| EFE | **Endrei et al. 2025 (published)** | 99.5 | 65.4 | 80.1 | EFE 74.2 |" in text
+    assert "oracle (privileged)" in text and "classical (DOB + BMFLC)" in text
+    for png in ("suppression_per_case.png", "per_movement_EFE.png", "trajectory_EFE.png"):
+        assert (evaluated / "reports" / png).stat().st_size > 5000
+        assert f"]({png})" in text
+    summary = json.loads((evaluated / "metrics" / "summary.json").read_text())
+    assert "td7_power_reduction_pct_EFE_median" in summary["cases"]["EFE"]
+
+
+def test_case_that_was_not_trained_is_a_clear_error(project, tmp_path, capsys):
+    params = write_params(tmp_path, small_params())
+    rc = evaluate_stage.cli(["SAA", "--params", str(params), "--root", str(project), "--no-progress"])
+    assert rc == 2
+    assert "models/SAA/controller.pt: no trained controller for case 'SAA'" in capsys.readouterr().err
+    assert not (project / "metrics" / "SAA.json").exists()
+
+
+def test_missing_reference_file_is_a_clear_error(project, tmp_path, capsys):
+    root = tmp_path / "p"
+    shutil.copytree(project / "models", root / "models")
+    params = small_params()
+    params["data"]["subjects"] = ["nobody"]
+    rc = evaluate_stage.cli(["EFE", "--params", str(write_params(tmp_path, params)), "--root", str(root), "--no-progress"])
+    assert rc == 2
+    assert "processed/reference/nobody.parquet: reference file not found" in capsys.readouterr().err
+    assert not (root / "metrics").exists()
+
+
+def test_model_for_another_observation_size_is_a_clear_error(project, tmp_path, capsys):
+    from pipeline.evaluate.dummy import write_dummy_model
+
+    root = tmp_path / "p"
+    shutil.copytree(project / "processed", root / "processed")
+    write_dummy_model(root / "models", "EFE", obs_dim=33, f_max=[20, 20, 40, 40, 40, 40, 40])
+    rc = evaluate_stage.cli(["EFE", "--params", str(write_params(tmp_path, small_params())), "--root", str(root), "--no-progress"])
+    assert rc == 2
+    assert "model expects observations of size 33" in capsys.readouterr().err
+
+
+def test_model_of_another_case_is_a_clear_error(project, tmp_path, capsys):
+    root = tmp_path / "p"
+    shutil.copytree(project, root)
+    shutil.copytree(root / "models" / "EFE", root / "models" / "SAA")
+    rc = evaluate_stage.cli(["SAA", "--params", str(write_params(tmp_path, small_params())), "--root", str(root), "--no-progress"])
+    assert rc == 2
+    assert "trained for case 'EFE', not 'SAA'" in capsys.readouterr().err
+
+
+def test_unknown_case_name_and_unknown_config_key_are_clear_errors(project, tmp_path, capsys):
+    params = write_params(tmp_path, small_params())
+    assert evaluate_stage.cli(["ELBOW", "--params", str(params), "--root", str(project)]) == 2
+    assert "case 'ELBOW'" in capsys.readouterr().err
+    bad = small_params()
+    bad["evaluate"]["episodes"] = 3
+    assert evaluate_stage.cli(["EFE", "--params", str(write_params(tmp_path, bad)), "--root", str(project)]) == 2
+    assert "episodes" in capsys.readouterr().err
+
+
+def test_report_of_a_case_that_was_not_evaluated_is_a_clear_error(evaluated, tmp_path, capsys):
+    params = small_params()
+    params["cases"] = ["EFE", "SAA"]
+    rc = report_stage.cli(["--params", str(write_params(tmp_path, params)), "--root", str(evaluated)])
+    assert rc == 2
+    assert "metrics/SAA.json: not found: case 'SAA' was not evaluated" in capsys.readouterr().err

@@ -1,0 +1,158 @@
+"""The pipeline as a user drives it through DVC (issue 6), each test on a throw-away copy of the
+project: reproduce, rerun nothing when nothing changed, rerun only what a change touches, add a
+patient, survive a bad subject, round-trip through a remote, run experiments through Hydra.
+
+What ``dvc repro`` reproduces is conftest.REPRO_TARGETS (the data stages until training and
+evaluation run with the smoke budgets). Run with ``nice pytest tests/pipeline -s`` to see timings.
+"""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+from _dvc_project import Project, data_stages, stages_of
+
+from pipeline.imu.virtual_subject import generate_subject
+from pipeline.io import read_parquet_metadata
+
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(900)]
+
+SHIPPED = "virtual_01"
+
+
+def assert_outputs(project: Project, subject: str) -> None:
+    for stage in ("imu", "orientation", "reference"):
+        path = project.root / "processed" / stage / f"{subject}.parquet"
+        assert path.is_file(), f"{path} missing"
+    reference = pd.read_parquet(project.root / "processed" / "reference" / f"{subject}.parquet")
+    assert len(reference) > 0 and set(reference["subject"]) == {subject}
+
+
+def test_repro_then_noop(project: Project):
+    first = project.repro()
+    assert data_stages(first.ran) == stages_of(SHIPPED), first
+    assert_outputs(project, SHIPPED)
+    if project.full_pipeline:
+        assert {"train@EFE", "evaluate@EFE", "report"} <= first.ran, first
+
+    second = project.repro()
+    print(f"\ndvc repro: first {first.seconds:.1f} s, second (no-op) {second.seconds:.1f} s")
+    assert second.ran == set(), second
+    assert data_stages(second.skipped) == stages_of(SHIPPED), second
+    status = project.dvc("status", *project.targets)
+    assert "Data and pipelines are up to date" in status.output, status
+
+
+def test_fusion_change_reruns_from_fuse_reference_change_only_reference(reproduced: Project):
+    reproduced.set_param("fusion.gyro_noise", 0.006)
+    after_fusion = reproduced.repro()
+    assert data_stages(after_fusion.ran) == {f"fuse@{SHIPPED}", f"reference@{SHIPPED}"}, after_fusion
+    assert f"ingest@{SHIPPED}" in after_fusion.skipped, after_fusion
+    meta = read_parquet_metadata(reproduced.root / "processed" / "orientation" / f"{SHIPPED}.parquet")
+    assert meta["fusion"]["gyro_noise"] == 0.006
+
+    reproduced.set_param("reference.lowpass_hz", 6.0)
+    after_reference = reproduced.repro()
+    assert data_stages(after_reference.ran) == {f"reference@{SHIPPED}"}, after_reference
+    assert {f"ingest@{SHIPPED}", f"fuse@{SHIPPED}"} <= after_reference.skipped, after_reference
+    print(f"\nrerun after a fusion change {after_fusion.seconds:.1f} s, "
+          f"after a reference change {after_reference.seconds:.1f} s")
+
+
+def test_evaluation_change_reruns_only_evaluate(reproduced: Project):
+    if not reproduced.full_pipeline:
+        pytest.skip("REPRO_TARGETS covers only the data stages (train/evaluate not in the tested pipeline yet)")
+    params = reproduced.params()["evaluate"]
+    reproduced.set_param("evaluate.episodes_per_recording", params["episodes_per_recording"] + 1)
+    result = reproduced.repro()
+    assert {s.split("@")[0] for s in result.ran} <= {"evaluate", "report"} and "evaluate@EFE" in result.ran, result
+
+
+def test_new_patient_runs_only_its_data_stages(reproduced: Project):
+    generate_subject(reproduced.root / "raw" / "virtual_02", seed=2)
+    reproduced.set_subjects([SHIPPED, "virtual_02"])
+    result = reproduced.repro()
+    assert data_stages(result.ran) == stages_of("virtual_02"), result
+    assert stages_of(SHIPPED) <= result.skipped, result
+    assert_outputs(reproduced, "virtual_02")
+    if reproduced.full_pipeline:
+        assert "train@EFE" in result.ran, result  # its input (processed/reference) changed
+    print(f"\nnew patient: {result.seconds:.1f} s")
+
+
+@pytest.mark.shared
+def test_paper_recordings_as_a_patient(reproduced: Project, endrei_dir):
+    # What `make import-endrei` runs.
+    reproduced.run("python", "-m", "pipeline.imu.endrei", "--src", endrei_dir, "--out", "raw/endrei2025")
+    reproduced.set_subjects([SHIPPED, "endrei2025"])
+    result = reproduced.repro()
+    assert data_stages(result.ran) == stages_of("endrei2025"), result
+    assert_outputs(reproduced, "endrei2025")
+    path = reproduced.root / "processed" / "reference" / "endrei2025.parquet"
+    assert read_parquet_metadata(path)["source"] == "truth"
+    assert pd.read_parquet(path)["recording"].nunique() == 8
+    print(f"\nEndrei et al. recordings: {result.seconds:.1f} s")
+
+
+def test_bad_subject_fails_alone_keep_going_finishes_the_rest(project: Project):
+    bad = project.root / "raw" / "virtual_bad"
+    generate_subject(bad, seed=3)
+    corrupt = bad / "elbow_flexion_2.csv"
+    lines = corrupt.read_text().splitlines()
+    cells = lines[100].split(",")
+    cells[3] = "0.1.2x"
+    lines[100] = ",".join(cells)
+    corrupt.write_text("\n".join(lines) + "\n")
+    project.set_subjects(["virtual_bad", SHIPPED])
+
+    result = project.repro("--keep-going", check=False)
+    assert result.returncode != 0, result
+    assert "ingest@virtual_bad" in result.ran, result
+    assert "raw/virtual_bad/elbow_flexion_2.csv: line 101" in result.output, result
+    assert "not a number '0.1.2x'" in result.output, result
+    assert data_stages(result.ran) >= stages_of(SHIPPED), result
+    assert_outputs(project, SHIPPED)
+    assert not list((project.root / "processed").rglob("virtual_bad*")), "partial output of the bad subject"
+
+
+def test_remote_push_clone_pull_is_a_noop(reproduced: Project, tmp_path):
+    remote = tmp_path / "remote"
+    reproduced.dvc("remote", "add", "-d", "local", remote)
+    reproduced.commit("local remote")
+    pushed = reproduced.dvc("push")
+    assert any(remote.rglob("*")) and "pushed" in pushed.output, pushed
+
+    clone = Project(tmp_path / "clone", reproduced.env, reproduced.targets)
+    reproduced.run("git", "clone", "-q", reproduced.root, clone.root)
+    assert not (clone.root / "processed" / "reference" / f"{SHIPPED}.parquet").exists()
+    clone.dvc("pull", *(("--with-deps", *clone.targets) if clone.targets else ()))
+    for stage in ("imu", "orientation", "reference"):
+        name = f"processed/{stage}/{SHIPPED}.parquet"
+        assert (clone.root / name).read_bytes() == (reproduced.root / name).read_bytes(), name
+    status = clone.dvc("status", *clone.targets)
+    assert "Data and pipelines are up to date" in status.output, status
+    again = clone.repro()
+    assert again.ran == set(), again
+
+
+def test_exp_run_with_hydra_override(reproduced: Project):
+    # DVC recomposes params.yaml from conf/ with the -S overrides only: repeat experiment=smoke.
+    sets = [arg for o in ("experiment=smoke", "fusion.gyro_noise=0.006") for arg in ("-S", o)]
+    result = reproduced.dvc("exp", "run", *sets, *reproduced.targets)
+    assert reproduced.params()["fusion"]["gyro_noise"] == 0.006
+    assert data_stages(result.ran) == {f"fuse@{SHIPPED}", f"reference@{SHIPPED}"}, result
+    assert f"ingest@{SHIPPED}" in result.skipped, result
+    shown = reproduced.dvc("exp", "show", "--csv")
+    assert "0.006" in shown.output, shown
+    print(f"\ndvc exp run: {result.seconds:.1f} s")
+
+
+def test_exp_run_rejects_a_typo_before_any_stage(project: Project):
+    before = (project.root / "params.yaml").read_text()
+    result = project.dvc("exp", "run", "-S", "fusion.no_such_key=1", *project.targets, check=False)
+    assert result.returncode != 0, result
+    assert "Could not override 'fusion.no_such_key'" in result.output, result
+    assert "Key 'no_such_key' is not in struct" in result.output, result
+    assert result.ran == set(), result
+    assert (project.root / "params.yaml").read_text() == before
+    assert not (project.root / "processed").exists()

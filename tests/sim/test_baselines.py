@@ -1,0 +1,84 @@
+"""Baselines: zero force, the privileged oracle (bounded least squares) and the sensor-only classical."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.optimize import lsq_linear
+from scipy.signal import welch
+
+from pipeline.sim.baselines import allocate_forces, make_controller
+from pipeline.sim.references import load_references, make_reference_parquet
+from pipeline.sim.vector_env import make_vector_env
+
+EFE = 3
+
+
+@pytest.fixture(scope="module")
+def refs(tmp_path_factory):
+    path = make_reference_parquet(tmp_path_factory.mktemp("ref"), movements=["elbow_flexion", "shoulder_flexion"], takes=1, n_steps=(200,))
+    return load_references([path])
+
+
+def test_allocation_matches_scipy_bounded_least_squares():
+    rng = np.random.default_rng(0)
+    n, lam, mu = 16, 0.3, 1e-4
+    f_max = np.array([20.0, 20.0, 40, 40, 40, 40, 40])
+    m = rng.normal(0, 0.05, (n, 7, 7))
+    tau = rng.normal(0, 2.0, (n, 7))
+    mask = np.array([1, 0, 0, 1, 0, 0, 0], bool)
+    forces = allocate_forces(m, tau, mask, f_max, lam, mu, iterations=400)
+    w = np.where(mask, 1.0, lam)
+    for i in range(n):
+        a = np.vstack([np.sqrt(w)[:, None] * m[i] * f_max, np.sqrt(mu) * np.eye(7)])
+        b = np.concatenate([np.sqrt(w) * tau[i] * mask, np.zeros(7)])
+        best = lsq_linear(a, b, bounds=(0, 1)).x
+        cost = lambda u: np.sum((a @ u - b) ** 2)  # noqa: E731
+        assert cost(forces[i] / f_max) <= cost(best) + 1e-3 * cost(np.zeros(7)) + 1e-9
+        assert np.all(forces[i] >= 0) and np.all(forces[i] <= f_max + 1e-12)
+
+
+def _band_power(x):
+    f, p = welch(x, fs=40.0, axis=0, nperseg=64)
+    return p[(f >= 3) & (f <= 13)].sum(axis=0)
+
+
+def _run(refs, name, mode, steps=199, case="EFE"):
+    env = make_vector_env(refs, {"env": {"observation": {"mode": mode}}}, 2, ranges="test", seed=7, case=case, assignment="fixed")
+    ctrl = make_controller(name, env)
+    if name != "oracle":
+        env.privileged = None  # only the oracle may look: any other call fails
+    obs, _ = env.reset(seed=7)
+    dev, free, tremor = [], [], []
+    for _ in range(steps):
+        a = ctrl.act(obs, env)
+        assert a.shape == (2, 7) and np.all(np.abs(a) <= 1.0)
+        obs, r, te, tr, info = env.step(a)
+        dev.append(info["deviation"][:, EFE])
+        free.append(info["deviation_free"][:, EFE])
+        tremor.append(info["tremor_torque"])
+    return 1.0 - _band_power(np.array(dev)[40:]) / _band_power(np.array(free)[40:]), np.array(tremor)
+
+
+def test_none_leaves_the_tremor_and_baselines_share_its_realisation(refs):
+    red_none, tremor_none = _run(refs, "none", "paper", steps=120)
+    np.testing.assert_allclose(red_none, 0.0, atol=1e-12)
+    _, tremor_oracle = _run(refs, "oracle", "paper", steps=120)
+    _, tremor_classical = _run(refs, "classical", "sensor", steps=120)
+    np.testing.assert_array_equal(tremor_none, tremor_oracle)
+    np.testing.assert_array_equal(tremor_none, tremor_classical)
+
+
+def test_oracle_and_classical_suppress_elbow_tremor(refs):
+    red_oracle, _ = _run(refs, "oracle", "paper")
+    red_classical, _ = _run(refs, "classical", "sensor")
+    assert np.all(red_oracle > 0.5), red_oracle
+    assert np.all(red_classical > 0.2), red_classical
+
+
+def test_classical_needs_the_sensor_observation_and_names_are_checked(refs):
+    env = make_vector_env(refs, {}, 2)
+    with pytest.raises(ValueError, match="sensor"):
+        make_controller("classical", env)
+    with pytest.raises(ValueError, match="unknown controller"):
+        make_controller("pid", env)

@@ -1,0 +1,82 @@
+"""Domain randomisation: the ranges of model-facts §4 in config, draws inside them, reproducible."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pipeline.config import compose
+from pipeline.errors import ConfigError
+from pipeline.sim.anatomy import D_NOMINAL, I_NOMINAL, K_NOMINAL
+from pipeline.sim.physics import PhysicsConfig, load_physics, physics_config
+from pipeline.sim.randomisation import RandomisationConfig, RandomisationRanges, sample_episode_params
+
+TABLE = {  # model-facts §4: training, testing
+    "anatomy_scale": ([0.9, 1.1], [0.875, 1.125]),
+    "precision": ([0.97, 1.03], [0.96, 1.04]),
+    "shift": ([0.0, 0.02], [0.0, 0.025]),
+    "f1": ([4.0, 6.0], [3.75, 6.25]),
+    "f2": ([8.0, 12.0], [7.5, 12.5]),
+    "amplitude": ([0.1, 1.0], [0.05, 1.05]),
+    "a1_db": ([-5.0, 0.0], [-5.0, 0.0]),
+    "a2_db": ([-20.0, -10.0], [-20.0, -10.0]),
+}
+
+
+def test_config_ranges_are_the_paper_table_and_yaml_equals_typed_defaults():
+    cfg = physics_config(compose()["sim"])
+    assert cfg == PhysicsConfig()
+    for name, (train, test) in TABLE.items():
+        assert getattr(cfg.randomisation.train, name) == train
+        assert getattr(cfg.randomisation.test, name) == test
+    assert load_physics() == cfg  # params.yaml is current
+
+
+@pytest.mark.parametrize("which", ["train", "test"])
+def test_draws_lie_inside_their_ranges(which):
+    r: RandomisationRanges = getattr(RandomisationConfig(), which)
+    rng = np.random.default_rng(0)
+    draws = [sample_episode_params(rng, r, 7) for _ in range(300)]
+    for name, nominal in (("inertia", I_NOMINAL), ("damping", D_NOMINAL), ("stiffness", K_NOMINAL)):
+        mats = np.array([getattr(d, name) for d in draws])
+        nz = nominal != 0
+        ratio = mats[:, nz] / nominal[nz]
+        assert r.anatomy_scale[0] <= ratio.min() and ratio.max() <= r.anatomy_scale[1]
+        np.testing.assert_array_equal(mats, mats.transpose(0, 2, 1))
+        assert np.all(mats[:, ~nz] == 0)
+    prec = np.array([d.precision for d in draws])
+    shift = np.abs(np.array([d.shifts for d in draws]))
+    assert prec.shape == (300, 7) and r.precision[0] <= prec.min() and prec.max() <= r.precision[1]
+    assert r.shift[0] <= shift.min() and shift.max() <= r.shift[1] and shift.max() > 0.9 * r.shift[1]
+    assert np.mean(np.array([d.shifts for d in draws]) > 0) == pytest.approx(0.5, abs=0.05)  # both signs
+    for name in ("f1", "f2", "amplitude"):
+        v = np.array([getattr(d.tremor, name) for d in draws])
+        lo, hi = getattr(r, name)
+        assert lo <= v.min() and v.max() <= hi and v.max() - v.min() > 0.8 * (hi - lo)
+    for name in ("a1_db", "a2_db"):
+        v = np.array([getattr(d.tremor, name) for d in draws])
+        assert v.shape == (300, 7) and getattr(r, name)[0] <= v.min() and v.max() <= getattr(r, name)[1]
+
+
+def test_same_seed_same_episode_other_seed_other_episode():
+    r = RandomisationRanges()
+    a = sample_episode_params(np.random.default_rng(7), r, 7)
+    b = sample_episode_params(np.random.default_rng(7), r, 7)
+    c = sample_episode_params(np.random.default_rng(8), r, 7)
+    np.testing.assert_array_equal(a.stiffness, b.stiffness)
+    np.testing.assert_array_equal(a.tremor.phase1, b.tremor.phase1)
+    assert a.tremor.f1 == b.tremor.f1 != c.tremor.f1
+
+
+def test_impossible_values_are_rejected_with_the_key_named():
+    with pytest.raises(ConfigError, match="f1"):
+        physics_config({"randomisation": {"train": {"f1": [6.0, 4.0]}}})
+    with pytest.raises(ConfigError, match="f3"):
+        physics_config({"randomisation": {"train": {"f3": [4.0, 6.0]}}})
+    with pytest.raises(ConfigError, match="dt"):
+        physics_config({"dt": 0.0})
+    with pytest.raises(ConfigError, match="max_torque"):
+        physics_config({"tremor": {"max_torque": [1.0, 2.0]}})
+    with pytest.raises(ConfigError, match="elbow"):
+        physics_config({"exo": {"name": "x", "cables": [{"name": "c", "anchor_body": "elbow"}]}})
+    physics_config({"env": {"anything": 1}})  # the environment's own section is not ours to check

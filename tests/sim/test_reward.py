@@ -1,0 +1,94 @@
+"""Reward: the paper's five terms, repaired so that nothing pays for nothing and jerk is penalised."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pipeline.sim.reward import TERMS, Reward, RewardConfig
+from pipeline.sim.tremor import MAX_TREMOR_TORQUE
+
+F_MAX = np.array([20.0, 20.0, 40.0, 40.0, 40.0, 40.0, 40.0])
+EFE = np.array([False, False, False, True, False, False, False])
+
+
+def _reward(cfg=None):
+    return Reward(cfg or RewardConfig(), F_MAX, MAX_TREMOR_TORQUE, 20.0, 40.0)
+
+
+def _call(tau_t, tau_x, f=None, f1=None, f2=None, mask=EFE):
+    n = tau_t.shape[0]
+    z = np.zeros((n, 7))
+    return _reward()(tau_t, tau_x, np.broadcast_to(mask, (n, 7)), z if f is None else f, z if f1 is None else f1, z if f2 is None else f2)
+
+
+def _tremor(value=3.0, n=1):
+    t = np.zeros((n, 7))
+    t[:, 3] = value
+    return t
+
+
+def test_zero_force_earns_exactly_zero_in_every_term_even_without_tremor():
+    for tau in (_tremor(3.0), _tremor(-1.0), _tremor(0.0)):
+        r, terms = _call(tau, np.zeros((1, 7)))
+        assert set(terms) == set(TERMS)
+        assert r[0] == 0.0 and all(v[0] == 0.0 for v in terms.values())
+
+
+def test_cancelling_the_tremor_pays_and_making_it_worse_costs():
+    tau = _tremor(3.0)
+    cancel = -tau
+    r_c, t_c = _call(tau, cancel)
+    assert t_c["axis"][0] == 1.0 and t_c["torque"][0] > 0.85
+    worse = tau.copy()
+    r_w, t_w = _call(tau, worse)
+    assert t_w["axis"][0] == 0.0 and t_w["torque"][0] < 0.0
+    assert r_c[0] > 0.0 > r_w[0]
+
+
+def test_no_division_by_zero_when_the_tremor_crosses_zero():
+    r, terms = _call(_tremor(0.0), _tremor(0.5))  # torque added where there is no tremor
+    assert np.isfinite(r).all() and terms["torque"][0] < 0.0 and terms["axis"][0] == 0.0
+
+
+def test_smoothness_penalises_the_second_difference_of_force():
+    tau = _tremor(1.0, n=3)
+    f = np.full((3, 7), 10.0)
+    constant = (f, f, f)
+    ramp = (f, f - 2.0, f - 4.0)  # linear: zero second difference
+    zigzag = (f, f + 8.0, f)
+    _, t0 = _call(tau, np.zeros((3, 7)), *constant)
+    _, t1 = _call(tau, np.zeros((3, 7)), *ramp)
+    _, t2 = _call(tau, np.zeros((3, 7)), *zigzag)
+    assert t0["smooth"][0] == 0.0 and t1["smooth"][0] == pytest.approx(0.0)
+    assert -1.0 <= t2["smooth"][0] < 0.0
+
+
+def test_force_costs_and_unwanted_torque_counts_only_off_the_tremor_axes():
+    tau = _tremor(2.0)
+    on_axis = np.zeros((1, 7))
+    on_axis[0, 3] = -1.0
+    off_axis = on_axis.copy()
+    off_axis[0, 0] = 2.0
+    _, t_on = _call(tau, on_axis, f=np.full((1, 7), 5.0))
+    _, t_off = _call(tau, off_axis)
+    assert t_on["unwanted"][0] == 0.0 and -1.0 < t_on["force"][0] < 0.0
+    assert -1.0 < t_off["unwanted"][0] < 0.0
+
+
+def test_reward_is_the_weighted_sum_of_the_terms_with_the_papers_weights():
+    cfg = RewardConfig()
+    assert (cfg.w_axis, cfg.w_torque, cfg.w_force, cfg.w_smooth, cfg.w_unwanted) == (0.5, 0.9, 0.05, 0.05, 0.5)
+    rng = np.random.default_rng(0)
+    n = 16
+    mask = rng.random((n, 7)) < 0.4
+    args = [rng.normal(size=(n, 7)), rng.normal(size=(n, 7))] + [rng.uniform(0, 20, (n, 7)) for _ in range(3)]
+    r, t = _reward()(args[0], args[1], mask, *args[2:])
+    expected = sum(getattr(cfg, f"w_{k}") * t[k] for k in TERMS)
+    np.testing.assert_allclose(r, expected)
+    assert all(np.isfinite(v).all() for v in t.values())
+
+
+def test_invalid_normalisers_are_rejected():
+    with pytest.raises(ValueError):
+        RewardConfig(torque_eps=0.0)

@@ -1,0 +1,215 @@
+"""The batched environment: physics carried across steps, paired seeding, autoreset, info, layouts."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+from pipeline.errors import ConfigError
+from pipeline.sim.observation import ObservationConfig
+from pipeline.sim.references import load_references, make_reference_parquet
+from pipeline.sim.vector_env import EnvConfig, SimParts, make_vector_env, sim_parts
+
+EFE = 3
+
+
+@pytest.fixture(scope="module")
+def refs(tmp_path_factory):
+    path = make_reference_parquet(tmp_path_factory.mktemp("ref"), takes=1, n_steps=(40,))
+    return load_references([path])  # 4 recordings of 40 samples: 39-step episodes
+
+
+def _env(refs, n=4, mode="paper", **kw):
+    sim = {"env": {"observation": {"mode": mode}}}
+    return make_vector_env(refs, sim, n, **kw)
+
+
+def _run(env, policy, steps, seed=3):
+    obs, _ = env.reset(seed=seed)
+    infos = []
+    for _ in range(steps):
+        obs, r, te, tr, info = env.step(policy(obs))
+        infos.append(info)
+    return infos
+
+
+def test_same_seed_gives_every_controller_the_same_tremor_and_twin(refs):
+    env = _env(refs, n=3)
+    rng = np.random.default_rng(0)
+    zero = _run(env, lambda o: -np.ones((3, 7), np.float32), 90)
+    rand = _run(env, lambda o: rng.uniform(-1, 1, (3, 7)).astype(np.float32), 90)  # spans 2+ episodes
+    for a, b in zip(zero, rand):
+        np.testing.assert_array_equal(a["tremor_torque"], b["tremor_torque"])
+        np.testing.assert_array_equal(a["deviation_free"], b["deviation_free"])
+        np.testing.assert_array_equal(a["reference_index"], b["reference_index"])
+    assert any(not np.allclose(a["deviation"], b["deviation"]) for a, b in zip(zero, rand))
+    other = _run(env, lambda o: -np.ones((3, 7), np.float32), 5, seed=4)
+    assert not np.allclose(other[0]["tremor_torque"], zero[0]["tremor_torque"])
+
+
+def test_state_is_carried_across_steps_by_the_exact_zoh_step(refs):
+    env = _env(refs, n=2)
+    obs, _ = env.reset(seed=1)
+    x = np.zeros((2, 14))
+    rng = np.random.default_rng(1)
+    for _ in range(30):
+        priv = env.privileged()
+        a = rng.uniform(-1, 1, (2, 7)).astype(np.float32)
+        tau = priv["tremor_torque"] + np.einsum("njk,nk->nj", priv["torque_matrix"], env.forces(a) * priv["precision"])
+        x = env.dynamics.step(x, tau)
+        obs, r, te, tr, info = env.step(a)
+        np.testing.assert_allclose(info["tremor_torque"] + info["exo_torque"], tau, atol=1e-12)
+        np.testing.assert_allclose(info["deviation"], x[:, :7], atol=1e-12)
+    assert np.abs(x[:, EFE]).max() > 1e-3  # the tremor moved the arm
+
+
+def test_zero_force_deviation_equals_the_twin_and_tremor_only_on_the_case_axes(refs):
+    env = _env(refs, n=2, case="SAA-EFE")
+    infos = _run(env, lambda o: -np.ones((2, 7), np.float32), 20)
+    for info in infos:
+        np.testing.assert_array_equal(info["deviation"], info["deviation_free"])
+        np.testing.assert_array_equal(info["hand_pos"], info["hand_pos_free"])
+        assert np.all(info["tremor_torque"][:, [0, 2, 4, 5, 6]] == 0.0)
+        assert np.all(info["tremor_mask"] == np.array([0, 1, 0, 1, 0, 0, 0], bool))
+        assert np.all(info["forces"] == 0.0) and np.all(info["reward_terms"]["torque"] == 0.0)
+    assert np.abs(np.array([i["tremor_torque"][:, 1] for i in infos])).max() > 0
+
+
+def test_observation_never_holds_the_tremor_of_the_step_being_acted_on(refs):
+    env = _env(refs, n=2)
+    obs, _ = env.reset(seed=2)
+    view = lambda o: env.obs_buffer.view(o, "tremor")  # noqa: E731
+    assert np.all(view(obs) == 0.0)
+    prev = None
+    for _ in range(10):
+        upcoming = env.privileged()["tremor_torque"]
+        obs, r, te, tr, info = env.step(np.zeros((2, 7), np.float32))
+        np.testing.assert_array_equal(info["tremor_torque"], upcoming)
+        newest = view(obs)[:, 0] * env.max_tremor_torque
+        np.testing.assert_allclose(newest, info["tremor_torque"], rtol=1e-6, atol=1e-6)
+        if prev is not None:
+            np.testing.assert_allclose(view(obs)[:, 1] * env.max_tremor_torque, prev, rtol=1e-6, atol=1e-6)
+        prev = info["tremor_torque"]
+
+
+def test_autoreset_same_step_truncates_at_the_end_of_the_recording(refs):
+    env = _env(refs, n=2, assignment="cyclic")
+    assert env.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
+    obs, _ = env.reset(seed=0)
+    a = np.ones((2, 7), np.float32)
+    for k in range(39):
+        obs, r, te, tr, info = env.step(a)
+        assert ("final_obs" in info) == (k == 38)
+    assert tr.all() and not te.any() and np.all(info["step"] == 38)
+    assert info["_final_obs"].all()
+    forces = env.obs_buffer.view(info["final_obs"], "force")
+    assert np.all(forces[:, 0] > 0) and np.all(env.obs_buffer.view(obs, "force") == 0)  # new episode
+    assert np.all(env.episode_step == 0)
+    obs, r, te, tr, info = env.step(a)
+    assert np.all(info["step"] == 0) and np.all(info["episode"] == 1)
+
+
+def test_cyclic_and_fixed_assignment_of_recordings(refs):
+    env = _env(refs, n=3, assignment="cyclic")
+    env.reset(seed=0)
+    seen = [env._reset_info()["reference_index"].tolist()]
+    for _ in range(2):
+        for _ in range(39):
+            env.step(np.zeros((3, 7), np.float32))
+        seen.append(env._reset_info()["reference_index"].tolist())
+    assert seen == [[0, 1, 2], [3, 0, 1], [2, 3, 0]]
+    fixed = _env(refs, n=5, assignment="fixed")
+    _, info = fixed.reset(seed=0)
+    assert info["reference_index"].tolist() == [0, 1, 2, 3, 0]
+    assert info["group"].tolist() == [refs[i].group for i in [0, 1, 2, 3, 0]]
+
+
+def test_train_and_test_ranges_differ_and_bad_arguments_are_rejected(refs):
+    amp = {}
+    for ranges in ("train", "test"):
+        env = _env(refs, n=1, ranges=ranges)
+        infos = _run(env, lambda o: np.zeros((1, 7), np.float32), 5, seed=9)
+        amp[ranges] = infos[0]["tremor_torque"]
+    assert not np.allclose(amp["train"], amp["test"])
+    for bad in (dict(ranges="val"), dict(assignment="shuffle"), dict(case="ELBOW")):
+        with pytest.raises(ValueError):
+            _env(refs, **bad)
+
+
+def test_action_maps_to_clipped_forces_scaled_by_precision(refs):
+    env = _env(refs, n=2)
+    env.reset(seed=0)
+    a = np.array([[-1, 1, 0, 3, -3, 0.5, -0.5]] * 2, np.float32)
+    np.testing.assert_allclose(env.forces(a), np.clip((a + 1) / 2, 0, 1) * env.f_max)
+    p = env.privileged()["precision"]
+    _, _, _, _, info = env.step(a)
+    np.testing.assert_allclose(info["forces"], env.forces(a) * p)
+
+
+def test_paper_preset_has_80_values_and_every_layout_names_each_column(refs):
+    sim = {"env": {"observation": vars(ObservationConfig.paper())}}
+    env = make_vector_env(refs, sim, 2)
+    assert env.single_observation_space.shape == (80,) and len(env.observation_layout()) == 80
+    for mode in ("paper", "sensor"):
+        env = _env(refs, n=2, mode=mode)
+        obs, _ = env.reset(seed=0)
+        names = env.observation_layout()
+        assert len(names) == obs.shape[1] == env.single_observation_space.shape[0]
+        assert len(set(names)) == len(names) and obs.dtype == np.float32
+    assert "angle[t].EFE" in names and "mask.EFE" in names
+    assert not any(n.startswith(("tremor", "joint", "cable")) for n in names)  # sensor: no privileged data
+
+
+def test_sensor_observation_is_the_noisy_measured_pose(refs):
+    env = _env(refs, n=2, mode="sensor")
+    obs, _ = env.reset(seed=0)
+    for _ in range(5):
+        obs, r, te, tr, info = env.step(np.zeros((2, 7), np.float32))
+    angle = env.obs_buffer.view(obs, "angle")[:, 0] * (np.pi / 2)
+    true = (info["q_ref"] + info["deviation"])[:, :5]
+    err = np.rad2deg(angle - true)
+    assert 0 < np.abs(err).max() < 5 * env.config.observation.angle_noise_deg
+    assert np.all(env.obs_buffer.view(obs, "mask")[:, 0, EFE] == 1)
+
+
+def test_divergence_terminates(refs):
+    sim = {"env": {"max_deviation_deg": 1e-4}}
+    env = make_vector_env(refs, sim, 2)
+    env.reset(seed=0)
+    terminated = False
+    for _ in range(10):
+        obs, r, te, tr, info = env.step(np.zeros((2, 7), np.float32))
+        terminated |= te.any()
+        assert not (te & tr).any()
+    assert terminated
+
+
+def test_factory_reads_the_sim_section_of_params_yaml(refs, repo_root):
+    from pipeline.config import load_params
+
+    sim = load_params(repo_root / "params.yaml")["sim"]
+    parts = sim_parts(sim)
+    assert isinstance(parts, SimParts) and isinstance(parts.env, EnvConfig)
+    env = make_vector_env(refs, sim, num_envs=None, ranges="test", seed=0, case="EFE")
+    assert env.num_envs == len(refs)
+    for bad, word in [({"unknown_key": 1}, "unknown_key"), ({"assignment": "x"}, "assignment"),
+                      ({"observation": {"mode": "x"}}, "mode"), ({"tremor_axes": "FOO"}, "FOO")]:
+        with pytest.raises(ConfigError, match=word):
+            sim_parts({"env": bad})
+
+
+def test_pickled_env_resumes_identically(refs):
+    import pickle
+
+    env = _env(refs, n=2)
+    env.reset(seed=4)
+    a = np.full((2, 7), -0.5, np.float32)
+    for _ in range(50):  # into the second episode
+        env.step(a)
+    clone = pickle.loads(pickle.dumps(env))
+    for _ in range(40):
+        out_a, out_b = env.step(a), clone.step(a)
+        np.testing.assert_array_equal(out_a[0], out_b[0])
+        np.testing.assert_array_equal(out_a[1], out_b[1])
+        np.testing.assert_array_equal(out_a[4]["deviation_free"], out_b[4]["deviation_free"])
