@@ -40,6 +40,7 @@ stages:
         - processed/imu/${item}.parquet
         - processed/orientation/${item}.parquet
         - pipeline/arm.py
+        - pipeline/imu/formats.py
         - pipeline/imu/calibration.py
         - pipeline/imu/joint_angles.py
         - pipeline/imu/reference.py
@@ -56,6 +57,7 @@ stages:
       cmd: python -m pipeline.stages.train ${item}
       deps:
         - processed/reference
+        - pipeline/arm.py
         - pipeline/sim
         - pipeline/agent
         - pipeline/train
@@ -68,6 +70,13 @@ stages:
         - train
       outs:
         - models/${item}
+      metrics:
+        - dvclive/${item}/metrics.json:
+            cache: false
+      plots:
+        - dvclive/${item}/plots/metrics:
+            x: step
+            cache: false
 
   evaluate:
     foreach: ${cases}
@@ -76,6 +85,7 @@ stages:
       deps:
         - models/${item}
         - processed/reference
+        - pipeline/arm.py
         - pipeline/sim
         - pipeline/evaluate
         - pipeline/stages/evaluate.py
@@ -84,14 +94,24 @@ stages:
         - data
         - sim
         - evaluate
+        - train.subjects
+        - train.reference_dir
+      outs:
+        - evaluation/${item}
       metrics:
-        - metrics/cases/${item}.json:
+        - metrics/${item}.json:
+            cache: false
+      plots:
+        - plots/${item}:
+            x: step
             cache: false
 
+  # Reads metrics/<case>.json beside evaluation/<case>/ (written together by evaluate@<case>).
   report:
     cmd: python -m pipeline.stages.report
     deps:
-      - metrics/cases
+      - evaluation
+      - plots
       - pipeline/evaluate
       - pipeline/stages/report.py
     params:

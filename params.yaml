@@ -126,11 +126,11 @@ sim:
       amplitude: [0.05, 1.05]
       a1_db: [-5.0, 0.0]
       a2_db: [-20.0, -10.0]
-agent: {zs_dim: 256, encoder_hidden: 256, critic_hidden: 256, actor_hidden: 256, lr: 0.0003, weight_decay: 0.0,
-  discount: 0.99, target_update_interval: 250, policy_update_interval: 2, updates_per_transition: 1.0,
-  lap_alpha: 0.4, lap_min_priority: 1.0, buffer_size: 1000000, batch_size: 256, per_group_replay: false,
+agent: {zs_dim: 32, encoder_hidden: 32, critic_hidden: 32, actor_hidden: 32, lr: 0.001, weight_decay: 0.0,
+  discount: 0.5, target_update_interval: 250, policy_update_interval: 2, updates_per_transition: 0.25,
+  lap_alpha: 0.4, lap_min_priority: 1.0, buffer_size: 1000000, batch_size: 128, per_group_replay: false,
   group_capacity: 250000, batch_per_group: 128, exploration_noise: 0.1, noise_type: gaussian, pink_beta: 1.0,
-  target_policy_noise: 0.2, target_noise_clip: 0.5, noise_decay: false, start_steps: 25000, use_checkpoints: true,
+  target_policy_noise: 0.2, target_noise_clip: 0.5, noise_decay: false, start_steps: 4000, use_checkpoints: true,
   checkpoint_reset_weight: 0.9, steps_before_checkpointing: 750000, max_eps_early: 1, max_eps_late: 20}
 train:
   steps: 120000

@@ -6,7 +6,7 @@ defaults:
   - fusion: default
   - reference: default
   - sim: default
-  - agent: td7
+  - agent: td7_budget
   - train: default
   - evaluate: default
   - _self_
@@ -16,3 +16,8 @@ seed: 0
 # Tremor cases trained and evaluated, one stage instance each: tremor axes joined by '-'
 # (SFE, SAA, SEIR, EFE; model-facts §4 lists the 15 combinations). experiment=paper runs all 15.
 cases: [EFE]
+
+# Multirun (python -m pipeline.sweep -m ...): job outputs under the directory the sweep started in.
+hydra:
+  sweep:
+    dir: ${hydra.runtime.cwd}/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}

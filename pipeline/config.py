@@ -91,7 +91,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--check", action="store_true", help="fail if params.yaml differs from conf/")
     parser.add_argument("--output", type=Path, default=PARAMS_FILE)
     args = parser.parse_args(argv)
-    composed = compose(args.overrides)
+    from hydra.errors import HydraException
+
+    try:
+        composed = compose(args.overrides)
+    except HydraException as exc:
+        print(f"error: conf/: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return 2
     if args.check:
         current = load_params(args.output)
         if current != composed:

@@ -239,7 +239,7 @@ def write_outputs(ev: Evaluation, root: Path = Path(".")) -> dict[str, Path]:
             frame.to_csv(tmp / f"{name}.csv", index=False, float_format="%.6g")
         j = ev.case.split("-")[0]
         first = next(iter(ev.series.values()))
-        axis = pd.DataFrame({"t_s": first["t_s"], "reference_deg": first[f"{j}_ref_deg"]})
+        axis = pd.DataFrame({"step": first["step"], "t_s": first["t_s"], "reference_deg": first[f"{j}_ref_deg"]})
         for name, frame in ev.series.items():
             axis[f"{name}_deg"] = frame[f"{j}_deg"]
         axis.to_csv(tmp / "tremor_axis.csv", index=False, float_format="%.6g")

@@ -71,16 +71,17 @@ class TremorExoEnv(gym.Env):
 
     def step(self, action):
         self._action[0] = action
-        s = self.core._advance(self._action)  # the core's step without its batched info (_first of it, built directly)
+        s = self.core._advance(self._action)  # the core's step without its batched info: _first of it, built directly
+        state, joints = s.state[0], s.joints
         info = {
             "tremor_torque": s.tremor_torque[0],
             "exo_torque": s.exo_torque[0],
-            "deviation": s.state[0, :N_JOINTS, 0],
-            "deviation_free": s.state[0, :N_JOINTS, 1],
+            "deviation": state[:N_JOINTS, 0],
+            "deviation_free": state[:N_JOINTS, 1],
             "q_ref": s.q_ref[0],
             "forces": s.forces[0],
-            "hand_pos": s.joints[0, 3],
-            "hand_pos_free": s.joints[1, 3],
+            "hand_pos": joints[0, 3],
+            "hand_pos_free": joints[1, 3],
             **self._per_episode(),
             "step": s.step.item(),
             "reward_terms": dict(zip(TERMS, s.terms[0].tolist())),

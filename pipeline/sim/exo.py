@@ -37,14 +37,14 @@ import numpy as np
 
 from pipeline.sim.kinematics import (
     BODIES,
-    BODY_FRAME,
+    BODY_COL,
     BODY_ORIGIN_ZERO,
     HAND_LENGTH,
     JOINT_BODY,
-    N_FRAMES,
+    N_COLUMNS,
+    BatchedProduct,
     FrameWork,
     axis_coefficients,
-    frames,
     joint_points_coefficients,
     point_coefficients,
 )
@@ -109,33 +109,60 @@ def torques(matrix: np.ndarray, forces: np.ndarray, precision: np.ndarray | None
     return np.einsum("njk,nk->nj", matrix, f)
 
 
+# B = _CROSS · (LEFT ⊗ RIGHT): rows [RIGHT | LEFT × RIGHT | RIGHT] from the 4 × 3 outer product
+# (LEFT homogeneous: its fourth component 1 passes RIGHT through).
+_CROSS = np.zeros((9, 4, 3))
+for _b in range(3):
+    _CROSS[_b, 3, _b] = _CROSS[6 + _b, 3, _b] = 1.0
+    _CROSS[3 + _b, (_b + 1) % 3, (_b + 2) % 3] = 1.0
+    _CROSS[3 + _b, (_b + 2) % 3, (_b + 1) % 3] = -1.0
+_CROSS = _CROSS.reshape(9, 12)
+
+
 class _Work(FrameWork):
-    """Scratch buffers of ``CableExo.evaluate`` for N poses (never returned to the caller)."""
+    """Buffers and views of ``CableExo`` for N poses (never returned to the caller)."""
 
-    def __init__(self, n: int, n_cables: int, n_seg: int, n_rows: int):
-        super().__init__(n)
-        w = n_seg + n_rows
-        self.frame_per_cable = np.empty((3, n_cables, 3, n))
-        self.shift = np.empty((3, n_cables, n))
-        self.cross = np.empty((3, w, n))
-        self.lever6 = np.empty((2, 3, n_rows, n_seg, n))
-        self.square = np.empty((3, n_seg, n))
-        self.scale = np.empty((n_rows, n_seg, n))
-
+    def __init__(self, exo: "CableExo", n: int):
+        nc, s, x = exo.n_cables, exo._n_seg, exo._map.shape[0]
+        super().__init__(n, extra=nc)
+        g = self.frames
+        k = s + 7
+        # shifts: Δ_k = R_body(k)·shift_k into the extra columns of g, as S^T [n, 14, N]·G
+        self.shift_t = np.zeros((nc, N_COLUMNS, n))
+        self.shift_product = BatchedProduct(self.shift_t, g[:N_COLUMNS], g[N_COLUMNS : N_COLUMNS + nc])
+        self.g_plain = g[:N_COLUMNS].reshape(N_COLUMNS, -1)
+        self.g_shifted = g[: N_COLUMNS + nc].reshape(N_COLUMNS + nc, -1)
+        self.cols = np.empty((x, 4, n))
+        self.cols_flat = self.cols.reshape(x, -1)
+        self.points = self.cols[:, 0:3].transpose(2, 0, 1)  # [N, X, 3]
+        left, right = self.cols[exo._left], self.cols[exo._right, 0:3]
+        self.outer = np.empty((4, 3, k, n))
+        self.outer_args = (left.transpose(1, 0, 2)[:, None], right.transpose(1, 0, 2)[None])
+        self.outer_flat = self.outer.reshape(12, -1)
+        self.pair = np.empty((9, k, n))
+        self.pair_flat = self.pair.reshape(9, -1)
+        self.lever = np.empty((7, s, n))
+        self.lever_product = BatchedProduct(self.pair[0:6, s:].transpose(1, 0, 2), self.pair[3:9, :s], self.lever)
+        self.segment = right[:s]  # E_s [S, 3, N]
+        self.square = np.empty((s, 3, n))
+        self.inv_norm = np.empty((s, n))
+        self.inv_norm_b = self.inv_norm[None]
+        self.scale = np.empty((7, s, n))
+        self.lever_n, self.scale_n = self.lever.transpose(2, 0, 1), self.scale.transpose(2, 0, 1)
 
 class CableExo:
     """Cable geometry and the torque matrix of a layout, batched over N poses.
 
     Every point, joint centre, joint axis and segment vector the torque matrix needs is linear in
-    the chain's rotations G (``kinematics.frames``): one matrix product ``W = Λ·G`` gives them all
-    (columns of W, below), shifted attachments add ``R_body·shift``; then one batched cross product
-    and one 6-vector dot product per (joint, segment) give the levers (module docstring)::
+    the chain's frames G (``kinematics.frames``): one matrix product ``W = Λ·G`` gives them all
+    (the columns of W below); shifted attachments add ``R_body·shift``. One outer product and one
+    matrix product then give every cross product, and one batched 6-vector product the levers::
 
-        W columns: anchors [n] | LEFT = attachments [n], guides [V], joint centres c_j [r]
-                               | RIGHT = segment vectors D_s = P_s − Q_s [S], joint axes a_j [r] | joints [4]
-        LEFT × RIGHT = [Q_s × D_s | c_j × a_j];  M[j, s] = sign·(a_j·(Q_s × D_s) + (c_j × a_j)·D_s)/|D_s|
+        W: anchors [n] | LEFT = attachments [n], guides [V], joint centres c_j [7]
+                       | RIGHT = segment vectors E_s = Q_s − P_s [S], joint axes a_j [7] | joints [4]
+        M[j, s] = −sign[j, s]·(a_j·(Q_s × E_s) + (c_j × a_j)·E_s)/|E_s| = sign·a_j·((Q_s − c_j) × u_s)
 
-    (segment s ends at Q_s = attachment s for s < n, else at guide s − n).
+    (segment s ends at Q_s = point n + s: the attachment of cable s for s < n, else guide s − n).
     """
 
     def __init__(self, layout: ExoLayoutConfig | None = None, hand_length: float = HAND_LENGTH):
@@ -187,25 +214,28 @@ class CableExo:
         distal_q = self.point_body[self.segments[:, 1]][None, :] >= JOINT_BODY[:, None]
         distal_p = self.point_body[self.segments[:, 0]][None, :] >= JOINT_BODY[:, None]
         sign = distal_q.astype(float) - distal_p.astype(float)
-        rows = np.flatnonzero(np.any(sign != 0, axis=1))  # joints the layout can act on
-        self._rows = slice(rows[0], rows[-1] + 1)  # a contiguous superset (sign 0 on rows it adds)
-        r = self._rows.stop - self._rows.start
-        self._sign = sign[self._rows][:, :, None]  # [r, S, 1]
+        self._neg_sign = -sign[:, :, None]  # [7, S, 1]
         self._sum = np.eye(n)[self.segment_cable] if n_seg > n else None  # [S, n] segments → cables
 
-        # The linear map Λ [X, 15] from the frames to the columns of W (class docstring).
+        # The linear map Λ [X, 14] from the frames to the columns of W (class docstring).
         n_pts = len(self.point_body)
         pts = np.stack([point_coefficients(b, p) for b, p in zip(self.point_body, self.point_local)])
-        joint_rows = np.arange(self._rows.start, self._rows.stop)
-        centres = np.stack([point_coefficients(b, np.zeros(3)) for b in JOINT_BODY[joint_rows]])
-        axes = np.stack([axis_coefficients(j) for j in joint_rows])
-        d = pts[self.segments[:, 0]] - pts[self.segments[:, 1]]
-        self._left = slice(n, n + n_seg + r)
-        self._right = slice(self._left.stop, self._left.stop + n_seg + r)
-        self._joints = slice(self._right.stop, self._right.stop + 4)
-        self._n_seg, self._n_rows, self._n_points = n_seg, r, n_pts
-        self._map = np.concatenate([pts[:n_pts], centres, d, axes, joint_points_coefficients(hand_length)])
-        self._attachment_frame = BODY_FRAME[self.attachment_body]
+        centres = np.stack([point_coefficients(b, np.zeros(3)) for b in JOINT_BODY])
+        axes = np.stack([axis_coefficients(j) for j in range(7)])
+        e = pts[self.segments[:, 1]] - pts[self.segments[:, 0]]
+        k = n_seg + 7
+        self._left = slice(n, n + k)
+        self._right = slice(n + k, n + 2 * k)
+        self._joints = slice(n + 2 * k, n + 2 * k + 4)
+        self._n_seg, self._n_points = n_seg, n_pts
+        self._map = np.concatenate([pts[:n_pts], centres, e, axes, joint_points_coefficients(hand_length)])
+        assert self._map.shape == (self._joints.stop, N_COLUMNS)
+        # Δ_k (column N_COLUMNS + k of the frames) moves attachment k and E_k by R_body·shift_k.
+        shift_map = np.zeros((len(self._map), n))
+        shift_map[self._left.start + np.arange(n), np.arange(n)] = 1.0
+        shift_map[self._right.start + np.arange(n), np.arange(n)] = 1.0
+        self._map_shifted = np.concatenate([self._map, shift_map], axis=1)
+        self._shift_index = (np.repeat(np.arange(n), 3), (BODY_COL[self.attachment_body][:, None] + np.arange(3)).ravel())
         self._work: dict[int, _Work] = {}
 
     def __getstate__(self) -> dict:
@@ -220,49 +250,35 @@ class CableExo:
         if work is None:
             if len(self._work) >= 8:
                 self._work.clear()
-            work = self._work[n] = _Work(n, self.n_cables, self._n_seg, self._n_rows)
+            work = self._work[n] = _Work(self, n)
         return work
 
-    def _columns(self, q: np.ndarray, shifts: np.ndarray | None) -> tuple[np.ndarray, _Work]:
-        """W [5, X, N] (rows x, y, z, x, y: the last two for the cross product), and the workspace."""
-        qt = np.asarray(q, dtype=float)
-        w = self._workspace(qt.size // 7)
-        g = frames(qt, w)
-        n_env, n = g.shape[-1], self.n_cables
-        out = np.empty((2, 5, self._map.shape[0], n_env))  # [0]: W, [1]: cross products (levers)
-        cols = out[0]
-        np.matmul(self._map, g, out=cols[:3])
-        if shifts is not None:
+    def _columns(self, q: np.ndarray, shifts: np.ndarray | None) -> _Work:
+        """The workspace with W = w.cols [X, 4, N] computed (class docstring; points homogeneous)."""
+        q = np.asarray(q, dtype=float).reshape(-1, 7)
+        w = self._workspace(q.shape[0])
+        w.compute(q)
+        if shifts is None:
+            np.matmul(self._map, w.g_plain, out=w.cols_flat)
+        else:
             sh = np.asarray(shifts, dtype=float)
-            sh = sh[:, :, None] if sh.ndim == 2 else sh.transpose(1, 2, 0)  # [n, 3, N or 1]
-            np.take(g.reshape(3, N_FRAMES, 3, n_env), self._attachment_frame, axis=1, out=w.frame_per_cable)
-            np.multiply(w.frame_per_cable, sh, out=w.frame_per_cable)
-            np.add.reduce(w.frame_per_cable, axis=2, out=w.shift)  # R_body · shift, [3, n, N]
-            att, seg = self._left.start, self._right.start
-            cols[:3, att : att + n] += w.shift
-            cols[:3, seg : seg + n] -= w.shift  # D = P − Q of the last segments
-        return out, w
+            w.shift_t[self._shift_index] = sh.reshape(-1, 1) if sh.ndim == 2 else sh.reshape(len(q), -1).T
+            w.shift_product()
+            np.matmul(self._map_shifted, w.g_shifted, out=w.cols_flat)
+        return w
 
-    def _geometry(self, q: np.ndarray, shifts: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-        """(M [N, 7, n], W [5, X, N])."""
-        out, w = self._columns(q, shifts)
-        cols, left, right, s = out[0], self._left, self._right, self._n_seg
-        cols[3:5, left.start : right.stop] = cols[0:2, left.start : right.stop]
-        cross = out[1, 0:3, right]
-        np.multiply(cols[1:4, left], cols[2:5, right], out=cross)
-        np.multiply(cols[2:5, left], cols[1:4, right], out=w.cross)
-        np.subtract(cross, w.cross, out=cross)
-        pair = out[:, 0:3, right]  # [2, 3, S + r, N]: [D_s | a_j] and [Q_s × D_s | c_j × a_j]
-        np.multiply(pair[:, :, s:, None, :], pair[::-1, :, None, :s, :], out=w.lever6)
-        lever = np.add.reduce(w.lever6.reshape(6, self._n_rows, s, -1), axis=0)  # [r, S, N]
-        d = cols[0:3, right.start : right.start + s]
-        np.multiply(d, d, out=w.square)
-        np.multiply(np.add.reduce(w.square, axis=0) ** -0.5, self._sign, out=w.scale)
-        lever *= w.scale
-        matrix = np.zeros((cols.shape[-1], 7, self.n_cables))
-        lever_n = lever.transpose(2, 0, 1)
-        matrix[:, self._rows] = lever_n if self._sum is None else lever_n @ self._sum
-        return matrix, cols
+    def _geometry(self, q: np.ndarray, shifts: np.ndarray | None) -> tuple[np.ndarray, _Work]:
+        """(M [N, 7, n], the workspace with W)."""
+        w = self._columns(q, shifts)
+        np.multiply(*w.outer_args, out=w.outer)
+        np.matmul(_CROSS, w.outer_flat, out=w.pair_flat)
+        w.lever_product()  # lever[j, s] = (a_j, c_j × a_j)·(Q_s × E_s, E_s)
+        np.multiply(w.segment, w.segment, out=w.square)
+        np.add.reduce(w.square, axis=1, out=w.inv_norm)
+        np.power(w.inv_norm, -0.5, out=w.inv_norm)
+        np.multiply(self._neg_sign, w.inv_norm_b, out=w.scale)
+        matrix = np.multiply(w.lever_n, w.scale_n, out=np.empty(w.lever_n.shape))  # C order, as pickles are
+        return (matrix if self._sum is None else matrix @ self._sum), w
 
     def cable_points(self, q: np.ndarray, shifts: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(p1, p2), each [N, n, 3] m in T: anchors and attachments at poses q [N, 7] rad.
@@ -274,13 +290,12 @@ class CableExo:
 
     def path_points(self, q: np.ndarray, shifts: np.ndarray | None = None) -> np.ndarray:
         """[N, P, 3] m: every point of the layout (``point_names`` order: anchors, attachments, guides)."""
-        return self._columns(q, shifts)[0][0, :3, : self._n_points].transpose(2, 1, 0)
+        return self._columns(q, shifts).points[:, : self._n_points].copy()
 
     def cable_lengths(self, q: np.ndarray, shifts: np.ndarray | None = None) -> np.ndarray:
         """[N, n] m: length of every cable's path at poses q [N, 7] rad."""
-        cols = self._columns(q, shifts)[0][0]
-        d = cols[:3, self._right.start : self._right.start + self._n_seg]
-        seg = np.sqrt((d * d).sum(axis=0)).T  # [N, S]
+        e = self._columns(q, shifts).cols[self._right.start : self._right.start + self._n_seg, 0:3]
+        seg = np.sqrt((e * e).sum(axis=1)).T  # [N, S]
         return seg if self._sum is None else seg @ self._sum
 
     def torque_matrix(self, q: np.ndarray, shifts: np.ndarray | None = None) -> np.ndarray:
@@ -289,11 +304,11 @@ class CableExo:
 
     def evaluate(self, q: np.ndarray, shifts: np.ndarray | None = None) -> ExoGeometry:
         """Torque matrix, cable end points and joint positions at poses q [N, 7] rad from one FK."""
-        matrix, cols = self._geometry(q, shifts)
+        matrix, w = self._geometry(q, shifts)
         n = self.n_cables
-        pts = cols[:3].transpose(2, 1, 0)  # [N, X, 3] views
-        return ExoGeometry(matrix, pts[:, :n], pts[:, n : 2 * n], pts[:, self._joints])
+        ends = w.points[:, : 2 * n].copy()  # [N, 2n, 3]
+        return ExoGeometry(matrix, ends[:, :n], ends[:, n:], w.points[:, self._joints].copy())
 
     def joint_positions(self, q: np.ndarray) -> np.ndarray:
         """[N, 4, 3] m in T: shoulder, elbow, wrist centres and the hand's centre of mass."""
-        return self._columns(q, None)[0][0, :3, self._joints].transpose(2, 1, 0)
+        return self._columns(q, None).points[:, self._joints].copy()

@@ -77,106 +77,165 @@ for _j in range(7):
     _ENTRY[_j, _SKEW2[_j] == -1] = 2 + _j
     _ENTRY[_j, _SKEW[_j] == 1] = 9 + _j
     _ENTRY[_j, _SKEW[_j] == -1] = 16 + _j
-# The joints' rotations are built in the order (SFE, EFE, WFE | SAA, FPS, WRUD | SEIR): the chain is
-# R_TU = (R_SFE·R_SAA)·R_SEIR, R_TF = R_TU·(R_EFE·R_FPS), R_TH = R_TF·(R_WFE·R_WRUD), and the three
-# bracketed pairs are multiplied in one batched product.
-_ENTRY_ORDER = _ENTRY[[0, 3, 5, 1, 4, 6, 2]].ravel()
-
-#: Frames of the linear map (``frames``): [I, R_SFE·R_SAA, R_TU, R_TF, R_TH], 3 columns each.
-N_FRAMES = 5
-#: Index into the frames of each body's rotation (torso, upper arm, forearm, hand).
-BODY_FRAME = np.array([0, 2, 3, 4])
-# Joint j's axis is column _AXIS_COL[j] (× _AXIS_SIGN[j]) of frame _AXIS_FRAME[j] (a rotation leaves
-# its own axis fixed: SAA's +x is that of R_SFE·R_SAA, WRUD's −y that of R_TH).
-_AXIS_FRAME = np.array([0, 1, 2, 2, 3, 3, 4])
+#: G's first columns (``frames``): a homogeneous identity [0, 4) (column 3: the constant 1), SAA's
+#: axis (4), then R_TU, R_TF, R_TH (body → T, 3 columns each). Points, axes and segment vectors
+#: of the arm are linear in these columns.
+N_COLUMNS = 14
+ONE = 3
+SAA_AXIS_COL = 4
+#: First column of each body's rotation (torso: the identity, upper arm, forearm, hand).
+BODY_COL = np.array([0, 5, 8, 11])
+# Joint j's axis is column _AXIS_COL[j] (× _AXIS_SIGN[j]) of the rotation starting at column
+# _AXIS_FRAME_COL[j] (a rotation leaves its own axis fixed; SAA's +x is that of R_SFE·R_SAA).
+_AXIS_FRAME_COL = np.array([0, SAA_AXIS_COL, 5, 5, 8, 8, 11])
 _AXIS_COL = np.abs(JOINT_AXIS_LOCAL).argmax(axis=1)
 _AXIS_SIGN = JOINT_AXIS_LOCAL.sum(axis=1)
+#: Up to this many poses small matrix products go to np.matmul (call overhead rules), above it to
+#: broadcasting over the batch axis (np.matmul loops over tiny matrices one by one).
+MATMUL_MAX_BATCH = 8
+
+
+class BatchedProduct:
+    """``out = a·b`` for stacks of small matrices with the batch axis last, on fixed views.
+
+    a [..., I, J, N], b [..., J, K, N], out [..., I, K, N] (broadcasting over the leading axes);
+    call it after writing a and b.
+    """
+
+    def __init__(self, a: np.ndarray, b: np.ndarray, out: np.ndarray):
+        if out.shape[-1] <= MATMUL_MAX_BATCH:
+            self._args = tuple(np.moveaxis(x, -1, 0) for x in (a, b, out))
+            self._work = None
+        else:
+            self._a, self._b, self._out = a[..., :, :, None, :], b[..., None, :, :, :], out
+            self._work = np.empty(np.broadcast_shapes(self._a.shape, self._b.shape))
+
+    def __call__(self) -> None:
+        if self._work is None:
+            a, b, out = self._args
+            np.matmul(a, b, out=out)
+        else:
+            np.multiply(self._a, self._b, out=self._work)
+            np.add.reduce(self._work, axis=-3, out=self._out)
+
+
+def _blocks(g: np.ndarray, cols: list[int]) -> np.ndarray:
+    """[p, 3, 3, N] view of the 3×3 blocks g[c : c + 3, 0:3] at columns ``cols`` (uniform step)."""
+    step = cols[1] - cols[0] if len(cols) > 1 else 3
+    assert all(b - a == step for a, b in zip(cols, cols[1:]))
+    sc, si, sn = g.strides
+    return np.lib.stride_tricks.as_strided(g[cols[0]:], (len(cols), 3, 3, g.shape[-1]), (step * sc, sc, si, sn))
 
 
 class FrameWork:
-    """Reusable buffers of ``frames`` for a batch of N poses (the hot path allocates nothing)."""
+    """Buffers and views of ``frames`` for N poses (the hot path allocates nothing).
 
-    def __init__(self, n: int):
+    ``frames`` [C, 4, N]: the first ``N_COLUMNS`` columns are G, then ``extra`` columns for the
+    caller, then scratch: the joints' own rotations and the chain's partial products, stored
+    transposed (a 3×3 block g[c : c + 3, 0:3, i] is R^T), so that (R_a·R_b)^T = R_b^T·R_a^T::
+
+        (R_SFE·R_SAA, R_EFE·R_FPS, R_WFE·R_WRUD)^T      one batched product of the joints' pairs
+        R_TU^T = R_SEIR^T·(R_SFE·R_SAA)^T,  (R_EFE·R_FPS·R_WFE·R_WRUD)^T      one batched product
+        R_TF^T, R_TH^T = (R_EFE·R_FPS)^T·R_TU^T, (R_EFE·…·R_WRUD)^T·R_TU^T     one batched product
+    """
+
+    def __init__(self, n: int, extra: int = 0):
         self.n = n
         self.table = np.empty((23, n))  # [0, 1, cos q, sin q, −sin q]
         self.table[0], self.table[1] = 0.0, 1.0
-        self.joint = np.empty((7, 3, 3, n))  # each joint's own rotation, in _ENTRY_ORDER
-        self.pairs = np.empty((3, 3, 3, n))  # R_SFE·R_SAA, R_EFE·R_FPS, R_WFE·R_WRUD
-        self.prod5 = np.empty((3, 3, 3, 3, n))
-        self.prod4 = np.empty((3, 3, 3, n))
-        self.frames = np.empty((3, 3 * N_FRAMES, n))
-        self.frames[:, 0:3] = np.eye(3)[..., None]
+        self._cos, self._sin, self._minus_sin = self.table[2:9], self.table[9:16], self.table[16:23]
+        base = N_COLUMNS + extra
+        pair_a, pair_b, pairs = [base, base + 3, base + 6], [base + 9, base + 12, base + 15], [base + 18, base + 21, base + 24]
+        seir, wrist = base + 27, base + 30  # R_SEIR^T; (R_EFE·…·R_WRUD)^T
+        self.frames = g = np.zeros((base + 33, 4, n))
+        # Every entry of g that is not a product comes from the table in one np.take.
+        src = np.zeros((g.shape[0], 4), dtype=int)
+        src[0:4] = np.eye(4, dtype=int)  # table row 1 is 1, row 0 is 0
+        src[SAA_AXIS_COL, 0:3] = [2, 0, 9]  # R_SFE·R_SAA x = Ry(−SFE)·x = (cos SFE, 0, sin SFE)
+        entry_t = _ENTRY.reshape(7, 3, 3).transpose(0, 2, 1)  # each joint's rotation, transposed
+        for joint, col in zip((1, 4, 6, 0, 3, 5, 2), pair_a + pair_b + [seir]):
+            src[col : col + 3, 0:3] = entry_t[joint]
+        self._source = src.ravel()
+        self._frames_flat = g.reshape(-1, n)
+        # (R_SFE·R_SAA, R_EFE·R_FPS, R_WFE·R_WRUD)^T = (R_SAA, R_FPS, R_WRUD)^T·(R_SFE, R_EFE, R_WFE)^T
+        self._products = [
+            BatchedProduct(_blocks(g, pair_a), _blocks(g, pair_b), _blocks(g, pairs)),
+            BatchedProduct(_blocks(g, [pairs[2], seir])[::-1], _blocks(g, pairs[0:2]), _blocks(g, [5, wrist])),
+            BatchedProduct(_blocks(g, [pairs[1], wrist]), _blocks(g, [5]), _blocks(g, [8, 11])),
+        ]
 
-
-def _matmul33(a: np.ndarray, b: np.ndarray, out: np.ndarray, work: np.ndarray) -> None:
-    """out[..., i, k, N] = Σ_j a[..., i, j, N]·b[..., j, k, N] (component-first 3×3 products)."""
-    np.multiply(a[..., :, :, None, :], b[..., None, :, :, :], out=work)
-    np.add.reduce(work, axis=-3, out=out)
+    def compute(self, q: np.ndarray) -> np.ndarray:
+        """``frames`` at poses q [N, 7] rad (see ``frames``)."""
+        qt = q.T
+        np.cos(qt, out=self._cos)
+        np.sin(qt, out=self._sin)
+        np.negative(self._sin, out=self._minus_sin)
+        np.take(self.table, self._source, axis=0, out=self._frames_flat)
+        self._products[0]()
+        self._products[1]()
+        self._products[2]()
+        return self.frames
 
 
 def frames(q: np.ndarray, work: FrameWork | None = None) -> np.ndarray:
-    """The chain's rotations at poses q [N, 7] rad as one array G [3, 15, N], component-first.
+    """The chain's frames at poses q [N, 7] rad: G = result[:N_COLUMNS], [14, 4, N], batch axis last.
 
-    ``G[:, 3f:3f+3, i]`` is frame f of pose i (``N_FRAMES``: I, R_SFE·R_SAA, R_TU, R_TF, R_TH, each
-    body → T). Every point, origin and axis of the arm is linear in G (``point_coefficients``,
-    ``axis_coefficients``). With ``work`` the result is ``work.frames``, overwritten by the next call.
+    Per pose, G[:, :, i] is the transpose of the 4×14 matrix [I₄ | R_SFE·R_SAA·x | R_TU | R_TF | R_TH]
+    (rotations body → T, a fourth row of zeros under them). Every point (homogeneous: fourth
+    component 1), origin, axis and segment vector of the arm is v = Σ_c λ_c·G[c] for constant
+    λ [14] (``point_coefficients``, ``axis_coefficients``), so one matrix product maps the frames to
+    all of them. With ``work`` (N poses) the result is its buffer, overwritten by the next call.
     """
-    qt = np.asarray(q, dtype=float).reshape(-1, 7).T  # [7, N]
-    w = work if work is not None and work.n == qt.shape[1] else FrameWork(qt.shape[1])
-    t = w.table
-    np.cos(qt, out=t[2:9])
-    np.sin(qt, out=t[9:16])
-    np.negative(t[9:16], out=t[16:23])
-    e = w.joint
-    np.take(t, _ENTRY_ORDER, axis=0, out=e.reshape(63, -1))
-    g = w.frames
-    _matmul33(e[0:3], e[3:6], w.pairs, w.prod5)
-    g[:, 3:6] = w.pairs[0]
-    _matmul33(w.pairs[0], e[6], g[:, 6:9], w.prod4)
-    _matmul33(g[:, 6:9], w.pairs[1], g[:, 9:12], w.prod4)
-    _matmul33(g[:, 9:12], w.pairs[2], g[:, 12:15], w.prod4)
-    return g
+    q = np.asarray(q, dtype=float).reshape(-1, 7)
+    w = work if work is not None and work.n == q.shape[0] else FrameWork(q.shape[0])
+    return w.compute(q)
 
 
 def point_coefficients(body: int, local: np.ndarray) -> np.ndarray:
-    """λ [15] with p = G·λ (``frames``): the point fixed at ``local`` (m, body frame) on BODIES[body]."""
-    lam = np.zeros(3 * N_FRAMES)
-    lam[3 * BODY_FRAME[body] : 3 * BODY_FRAME[body] + 3] += local
+    """λ [14] with p = Σ λ_c·G[c] (``frames``): the point fixed at ``local`` (m, body frame) on BODIES[body]."""
+    lam = np.zeros(N_COLUMNS)
+    lam[ONE] = 1.0
+    lam[BODY_COL[body] : BODY_COL[body] + 3] += local
     if body >= 1:
         lam[0:3] += SHOULDER_CENTRE
     if body >= 2:
-        lam[3 * BODY_FRAME[1] + 2] -= UPPER_ARM_LENGTH  # elbow = shoulder − L_u·(R_TU z)
+        lam[BODY_COL[1] + 2] -= UPPER_ARM_LENGTH  # elbow = shoulder − L_u·(R_TU z)
     if body >= 3:
-        lam[3 * BODY_FRAME[2] + 2] -= FOREARM_LENGTH  # wrist = elbow − L_f·(R_TF z)
+        lam[BODY_COL[2] + 2] -= FOREARM_LENGTH  # wrist = elbow − L_f·(R_TF z)
     return lam
 
 
 def axis_coefficients(joint: int) -> np.ndarray:
-    """λ [15] with a_j = G·λ: joint j's unit axis in T."""
-    lam = np.zeros(3 * N_FRAMES)
-    lam[3 * _AXIS_FRAME[joint] + _AXIS_COL[joint]] = _AXIS_SIGN[joint]
+    """λ [14] with a_j = Σ λ_c·G[c]: joint j's unit axis in T (a direction: fourth component 0)."""
+    lam = np.zeros(N_COLUMNS)
+    lam[_AXIS_FRAME_COL[joint] + _AXIS_COL[joint] * (joint != 1)] = _AXIS_SIGN[joint]
     return lam
 
 
-_ORIGIN_COEF = np.stack([point_coefficients(b, np.zeros(3)) for b in range(len(BODIES))])  # [4, 15]
-_AXIS_COEF = np.stack([axis_coefficients(j) for j in range(7)])  # [7, 15]
+def apply_coefficients(lam: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """[X, 4, N]: the vectors of coefficients λ [X, 14] at frames G (one matrix product)."""
+    return (lam @ g[:N_COLUMNS].reshape(N_COLUMNS, -1)).reshape(lam.shape[0], 4, -1)
+
+
+_ORIGIN_COEF = np.stack([point_coefficients(b, np.zeros(3)) for b in range(len(BODIES))])  # [4, 14]
+_AXIS_COEF = np.stack([axis_coefficients(j) for j in range(7)])  # [7, 14]
 
 
 def forward_kinematics(q: np.ndarray) -> ArmPose:
     """Body frames and joint axes for joint angles q [N, 7] (or [7]) in rad (batch-first)."""
     g = frames(q)
-    rot = g.reshape(3, N_FRAMES, 3, -1)[:, BODY_FRAME].transpose(3, 1, 0, 2)
-    origin = np.matmul(_ORIGIN_COEF, g).transpose(2, 1, 0)
-    axis = np.matmul(_AXIS_COEF, g).transpose(2, 1, 0)
+    rot = np.stack([g[c : c + 3, 0:3].transpose(2, 1, 0) for c in BODY_COL], axis=1)
+    origin = apply_coefficients(_ORIGIN_COEF, g)[:, 0:3].transpose(2, 0, 1)
+    axis = apply_coefficients(_AXIS_COEF, g)[:, 0:3].transpose(2, 0, 1)
     return ArmPose(rot, origin, axis, origin[:, JOINT_BODY])
 
 
 def joint_points_coefficients(hand_length: float = HAND_LENGTH) -> np.ndarray:
-    """λ [4, 15]: shoulder, elbow, wrist centres and the hand's centre of mass (``joint_positions``)."""
+    """λ [4, 14]: shoulder, elbow, wrist centres and the hand's centre of mass (``joint_positions``)."""
     hand = point_coefficients(3, np.array([0.0, 0.0, -COM_FRACTION["hand"] * hand_length]))
     return np.concatenate([_ORIGIN_COEF[1:], hand[None]])
 
 
 def joint_positions(q: np.ndarray, hand_length: float = HAND_LENGTH) -> np.ndarray:
     """[N, 4, 3] m in T: shoulder, elbow and wrist centres, and the hand's centre of mass."""
-    return np.matmul(joint_points_coefficients(hand_length), frames(q)).transpose(2, 1, 0)
+    return apply_coefficients(joint_points_coefficients(hand_length), frames(q))[:, 0:3].transpose(2, 0, 1)

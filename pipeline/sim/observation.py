@@ -122,12 +122,12 @@ def _blocks(cfg: ObservationConfig, cable_names: tuple[str, ...]) -> list[Block]
 class ObservationBuffer:
     """The observation of N environments, stored as history blocks inside one [N, dim] array.
 
-    Per step: write each history block's newest sample (already normalised) into ``slot(name)``
+    Per step: write each history block's newest sample (normalised, float64) into ``slot(name)``
     [N, features], then ``advance()`` shifts every history block by one sample, inserts the
-    newest and returns a fresh copy of the observation: one gather for all blocks (static blocks
-    such as ``mask`` keep their values). ``push(name, values)`` does the same for one block.
-    ``fill(ids, name, values)`` sets every sample of those envs (episode start). ``view(obs,
-    name)`` → [N, history, features] (newest first) of any obs array.
+    newest (as float32) and returns a fresh copy of the observation: one gather for all blocks
+    (static blocks such as ``mask`` keep their values). ``push(name, values)`` does the same for
+    one block. ``fill(ids, name, values)`` sets every sample of those envs (episode start).
+    ``view(obs, name)`` → [N, history, features] (newest first) of any obs array.
     """
 
     STATIC = ("mask",)  # blocks that do not advance with the steps
@@ -137,27 +137,29 @@ class ObservationBuffer:
         self.blocks = {b.name: b for b in _blocks(cfg, cable_names)}
         self.dim = sum(b.size for b in self.blocks.values())
         stepped = [b for b in self.blocks.values() if b.name not in self.STATIC]
-        # [N, dim + newest samples]: the observation, then a slot per stepped block for its newest sample
-        self._store = np.zeros((num_envs, self.dim + sum(len(b.features) for b in stepped)), dtype=np.float32)
+        width = sum(len(b.features) for b in stepped)
+        self._stage = np.zeros((num_envs, width))  # the newest samples, float64, one slot per stepped block
+        self._store = np.zeros((num_envs, self.dim + width), dtype=np.float32)  # [observation | newest]
         self._slot_start, self._gather = {}, np.arange(self.dim)  # obs column c ← store column gather[c]
-        off = self.dim
+        off = 0
         for b in stepped:
             f = len(b.features)
             self._slot_start[b.name] = off
             self._gather[b.start + f : b.start + b.size] = np.arange(b.start, b.start + b.size - f)
-            self._gather[b.start : b.start + f] = np.arange(off, off + f)
+            self._gather[b.start : b.start + f] = np.arange(self.dim + off, self.dim + off + f)
             off += f
         self._bind()
 
     def _bind(self) -> None:
-        """Views into the store (rebuilt after unpickling: views do not survive it)."""
+        """Views into the arrays (rebuilt after unpickling: views do not survive it)."""
         self.data = self._store[:, : self.dim]
+        self._newest = self._store[:, self.dim :]
         self._views = {n: self.view(self.data, n) for n in self.blocks}
-        self._slots = {n: self._store[:, s : s + len(self.blocks[n].features)] for n, s in self._slot_start.items()}
+        self._slots = {n: self._stage[:, s : s + len(self.blocks[n].features)] for n, s in self._slot_start.items()}
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
-        for key in ("data", "_views", "_slots"):
+        for key in ("data", "_newest", "_views", "_slots"):
             del state[key]
         return state
 
@@ -170,11 +172,12 @@ class ObservationBuffer:
         return obs[..., b.columns].reshape(obs.shape[:-1] + (b.history, len(b.features)))
 
     def slot(self, name: str) -> np.ndarray:
-        """[N, features] float32, where this step's newest sample of block ``name`` is written."""
+        """[N, features] float64, where this step's newest sample of block ``name`` is written."""
         return self._slots[name]
 
     def advance(self) -> np.ndarray:
         """Shift the history blocks, insert their slots' samples; a copy of the new observation [N, dim]."""
+        self._newest[...] = self._stage
         obs = self._store.take(self._gather, axis=1)
         self.data[...] = obs
         return obs

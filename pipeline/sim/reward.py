@@ -50,7 +50,10 @@ class RewardConfig:
 
 
 class Reward:
-    """Batched reward: ``reward(...) -> (r [N], {term: [N]})`` (unweighted terms; see module table)."""
+    """Batched reward: ``reward(...) -> (r [N], {term: [N]})`` (unweighted terms; see module table).
+
+    ``compute(...) -> (r [N], terms [N, 5])`` is the same without the dict (the environment's step).
+    """
 
     def __init__(self, config: RewardConfig, f_max: np.ndarray, max_tremor_torque: np.ndarray, f_elbow: float, f_shoulder: float):
         self.config = config
@@ -60,7 +63,7 @@ class Reward:
         self.inv_force_scale = 1.0 / (f_elbow + f_shoulder)
         self.inv_unwanted = 1.0 / config.unwanted_scale
         self._mask = None
-        self._scratch = None  # per-step work arrays, sized for the last N
+        self._work: _Work | None = None  # per-step work arrays, sized for the last N
 
     def _weights_for(self, mask: np.ndarray) -> np.ndarray:
         """[..., 5, 7] per-axis weights of the five sums (normalisers and signs folded in)."""
@@ -100,25 +103,45 @@ class Reward:
         forces_prev2: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray]:
         """As ``__call__``, with the terms as one fresh array [N, 5] (columns in ``TERMS`` order)."""
-        if mask is not self._mask:
+        w = self._work
+        if mask is not self._mask or w is None or w.n != tau_tremor.shape[0]:
             self._mask, self._w = mask, self._weights_for(mask)
-        n = tau_tremor.shape[0]
-        if self._scratch is None or self._scratch[0].shape[0] != n:
-            self._scratch = (np.empty((n, 5, tau_tremor.shape[1])), np.empty_like(tau_tremor), np.empty_like(tau_tremor))
-        per_axis, abs_t, abs_r = self._scratch
+            w = self._work = _Work(tau_tremor.shape[0], self._w, self.eps)
+        abs_t, abs_r, jerk, rows = w.abs_t, w.abs_r, w.jerk, w.rows
         np.abs(tau_tremor, out=abs_t)
         np.abs(np.add(tau_tremor, tau_exo, out=abs_r), out=abs_r)
-        np.less(abs_r, abs_t, out=per_axis[:, 0])
-        np.divide(np.add(abs_r, self.eps, out=abs_r), np.add(abs_t, self.eps, out=abs_t), out=per_axis[:, 1])
-        per_axis[:, 2] = forces
-        jerk = np.subtract(forces, np.multiply(forces_prev, 2.0, out=abs_t), out=abs_t)
+        rows[0][...] = np.less(abs_r, abs_t, out=w.reduced)
+        np.divide(np.add(abs_r, w.eps, out=abs_r), np.add(abs_t, w.eps, out=abs_t), out=rows[1])
+        rows[2][...] = forces
+        np.subtract(forces, np.multiply(forces_prev, w.two, out=jerk), out=jerk)  # F − 2F⁻¹ + F⁻²
         np.add(jerk, forces_prev2, out=jerk)
-        np.multiply(jerk, jerk, out=per_axis[:, 3])
-        np.abs(tau_exo, out=per_axis[:, 4])
-        out = np.multiply(per_axis, self._w, out=per_axis).sum(axis=2)  # [N, 5]
+        np.multiply(jerk, jerk, out=rows[3])
+        np.abs(tau_exo, out=rows[4])
+        out = np.multiply(w.per_axis, w.weights, out=w.per_axis).sum(axis=2)  # [N, 5]
         torque = out[:, 1]
         np.exp(np.negative(torque, out=torque), out=torque)
-        np.multiply(np.subtract(torque, _E_INV, out=torque), _TORQUE_GAIN, out=torque)
+        np.multiply(np.subtract(torque, w.e_inv, out=torque), w.torque_gain, out=torque)
         np.expm1(out[:, 2], out=out[:, 2])
         np.expm1(out[:, 4], out=out[:, 4])
         return out @ self.weights, out
+
+    def __getstate__(self) -> dict:
+        return {**self.__dict__, "_mask": None, "_work": None}  # work arrays are views: rebuilt on use
+
+
+class _Work:
+    """Work arrays of ``Reward.compute`` for N envs, and its constants at the exact operand shapes
+    (numpy's per-call cost at small N is lowest without broadcasting or Python scalars)."""
+
+    def __init__(self, n: int, weights: np.ndarray, eps: np.ndarray):
+        j = weights.shape[-1]
+        self.n = n
+        self.per_axis = np.zeros((n, 5, j))
+        self.rows = [self.per_axis[:, t] for t in range(5)]
+        self.weights = np.broadcast_to(weights, (n, 5, j)).copy()
+        self.eps = np.broadcast_to(eps, (n, j)).copy()
+        self.two = np.full((n, j), 2.0)
+        self.e_inv = np.full(n, _E_INV)
+        self.torque_gain = np.full(n, _TORQUE_GAIN)
+        self.abs_t, self.abs_r, self.jerk = np.zeros((n, j)), np.zeros((n, j)), np.zeros((n, j))
+        self.reduced = np.zeros((n, j), dtype=bool)

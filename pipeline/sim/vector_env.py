@@ -45,6 +45,10 @@ entries describe the step just taken (so the last step of an ended episode is fu
 | group, reference_index, step, episode | [N] int | movement group, recording, step index k, episode counter |
 | reward_terms | {axis, torque, force, smooth, unwanted: [N]} | unweighted terms (``pipeline.sim.reward``) |
 
+Every step returns new arrays (some are views of that step's own arrays) that later steps never
+modify, as gymnasium asks. ``reset`` returns the obs and q_ref, reference_index, group,
+tremor_mask, episode (0-based, as in step infos).
+
 Seeding: every episode's randomisation (recording choice, anatomy, actuator precision and shifts,
 tremor, sensor noise) comes from ``np.random.default_rng([seed, env index, episode counter])``,
 which never sees an action: the same seed (with the same ``num_envs`` and ``assignment``) gives
@@ -154,6 +158,23 @@ class _Step(NamedTuple):
     step: np.ndarray  # [N] step index k of this step
 
 
+class _StepConstants:
+    """The constants of ``_advance`` at the exact shapes of their operands, [N, ...] (numpy's
+    per-call cost at small N is lowest without broadcasting or Python scalars)."""
+
+    def __init__(self, n: int, f_max: np.ndarray, max_tremor: np.ndarray, cable_zero: np.ndarray, max_dev: float):
+        full = lambda v, shape: np.broadcast_to(np.asarray(v, dtype=float), shape).copy()  # noqa: E731
+        nc = len(f_max)
+        self.zero, self.half, self.one = full(0.0, (n, nc)), full(0.5, (n, nc)), full(1.0, (n, nc))
+        self.f_max = full(f_max, (n, nc))  # N
+        self.max_tremor = full(max_tremor, (n, N_JOINTS))  # N·m
+        self.cable_zero, self.cable_scale = full(cable_zero, (n, nc)), full(CABLE_SCALE, (n, nc))  # m
+        self.shoulder, self.position_scale = full(SHOULDER_CENTRE, (n, 4, 3)), full(POSITION_SCALE, (n, 4, 3))  # m
+        self.angle_scale, self.rate_scale = full(ANGLE_SCALE, (n, _N_MEAS)), full(RATE_SCALE, (n, _N_MEAS))
+        self.max_deviation = full(max_dev, (n,))  # rad
+        self.step = np.ones(n, dtype=np.int64)
+
+
 def _lengths(geo: Any, n: int | None = None) -> np.ndarray:
     """[n, cables] cable lengths ‖p1 − p2‖ (m) of the first ``n`` poses of an ``ExoGeometry``."""
     d = geo.anchors[:n] - geo.attachments[:n]
@@ -261,7 +282,9 @@ class TremorExoVectorEnv(VectorEnv):
         self._arange = np.arange(n)
         self._mask_b = np.broadcast_to(self.tremor_mask, (n, N_JOINTS))
         self._episode_info: dict[str, np.ndarray] = {}  # per-episode info entries (reset_envs)
-        self._scratch = {"d": np.zeros((n, nc, 3)), "len": np.zeros((n, nc)), "pts": np.zeros((n, 4, 3)), "meas": np.zeros((n, _N_MEAS))}
+        self._scratch = {"d": np.zeros((n, nc, 3)), "len": np.zeros((n, nc)), "pts": np.zeros((n, 4, 3)),
+                         "meas": np.zeros((n, _N_MEAS)), "row": np.zeros(n, dtype=np.int64)}
+        self._c = _StepConstants(n, self.f_max, self.max_tremor_torque, self._cable_zero, self.max_deviation)
         self._renderer = None
         self._renderer_shifts = None
 
@@ -387,12 +410,16 @@ class TremorExoVectorEnv(VectorEnv):
         return step.obs, step.reward, step.terminated, step.truncated, self._step_info(step)
 
     def _advance(self, actions: np.ndarray) -> _Step:
-        """The step of every env (module docstring), as fresh arrays that later steps never modify."""
-        n, k = self.num_envs, self._k
-        f = np.add(actions, 1.0, dtype=float)  # delivered forces, as ``forces(actions) * precision``
-        np.multiply(f, 0.5, out=f)
-        np.minimum(np.maximum(f, 0.0, out=f), 1.0, out=f)
-        np.multiply(np.multiply(f, self.f_max, out=f), self._precision, out=f)
+        """The step of every env (module docstring), as fresh arrays that later steps never modify.
+
+        Written for small N as well as large: in-place ufuncs on operands of the exact shape
+        (``_StepConstants``), since numpy's per-call overhead dominates at N = 1.
+        """
+        n, k, c, tmp = self.num_envs, self._k, self._c, self._scratch
+        f = np.array(actions, dtype=float)  # delivered forces, = forces(actions) * precision
+        np.multiply(np.add(f, c.one, out=f), c.half, out=f)
+        np.minimum(np.maximum(f, c.zero, out=f), c.one, out=f)
+        np.multiply(np.multiply(f, c.f_max, out=f), self._precision, out=f)
         tau_exo = np.matmul(self._matrix, f[:, :, None])[:, :, 0]
         tau_t = self._tremor_seq[self._arange, k]
         z = self._z
@@ -400,10 +427,11 @@ class TremorExoVectorEnv(VectorEnv):
         z[:, 14:, 1] = tau_t
         state = np.matmul(self.dynamics.phi, z)  # [N, 14, 2]: x of the arm (col 0) and of the twin (col 1)
         z[:, :14] = state
-        k += 1
+        np.add(k, c.step, out=k)
 
         x, x_free = state[:, :N_JOINTS, 0], state[:, :N_JOINTS, 1]
-        q_ref = self._q_ref[self._start + k]
+        row = np.add(self._start, k, out=tmp["row"])
+        q_ref = self._q_ref[row]
         q2 = self._q2  # poses of the arm [:N] and of its twin [N:], one kinematics call for both
         np.add(q_ref, x, out=q2[:n])
         np.add(q_ref, x_free, out=q2[n:])
@@ -413,27 +441,28 @@ class TremorExoVectorEnv(VectorEnv):
         reward, terms = self.reward_fn.compute(tau_t, tau_exo, self.tremor_mask, f, self._f1, self._f2)
         self._f2, self._f1 = self._f1, f
 
-        ob, tmp = self.obs_buffer, self._scratch
-        np.divide(f, self.f_max, out=ob.slot("force"))
+        ob = self.obs_buffer
+        np.divide(f, c.f_max, out=ob.slot("force"))
         if self._sensor:
             noise = self._noise[self._arange, k]
             a = np.add(q_ref[:, :_N_MEAS], x[:, :_N_MEAS], out=tmp["meas"])
-            np.divide(np.add(a, noise[:, :_N_MEAS], out=a), ANGLE_SCALE, out=ob.slot("angle"))
-            v = np.add(self._qd_ref[self._start + k, :_N_MEAS], state[:, N_JOINTS : N_JOINTS + _N_MEAS, 0], out=a)
-            np.divide(np.add(v, noise[:, _N_MEAS:], out=v), RATE_SCALE, out=ob.slot("rate"))
+            np.divide(np.add(a, noise[:, :_N_MEAS], out=a), c.angle_scale, out=ob.slot("angle"))
+            v = np.add(self._qd_ref[row, :_N_MEAS], state[:, N_JOINTS : N_JOINTS + _N_MEAS, 0], out=a)
+            np.divide(np.add(v, noise[:, _N_MEAS:], out=v), c.rate_scale, out=ob.slot("rate"))
         else:
-            np.divide(tau_t, self.max_tremor_torque, out=ob.slot("tremor"))
+            np.divide(tau_t, c.max_tremor, out=ob.slot("tremor"))
             d = np.subtract(geo.anchors[:n], geo.attachments[:n], out=tmp["d"])
             length = np.sqrt(np.multiply(d, d, out=d).sum(axis=-1, out=tmp["len"]), out=tmp["len"])
-            np.divide(np.subtract(length, self._cable_zero, out=length), CABLE_SCALE, out=ob.slot("cable"))
-            p = np.subtract(geo.joints[:n], SHOULDER_CENTRE, out=tmp["pts"])
-            np.divide(p, POSITION_SCALE, out=ob.slot("joint").reshape(p.shape))
+            np.divide(np.subtract(length, c.cable_zero, out=length), c.cable_scale, out=ob.slot("cable"))
+            p = np.subtract(geo.joints[:n], c.shoulder, out=tmp["pts"])
+            np.divide(p, c.position_scale, out=ob.slot("joint").reshape(p.shape))
         obs = ob.advance()
 
-        terminated = np.abs(x).max(axis=1) <= self.max_deviation
-        np.logical_not(terminated, out=terminated)  # NaN compares False: terminated
-        truncated = (k >= self._last) & ~terminated
-        return _Step(obs, reward, terminated, truncated, tau_t, tau_exo, state, q_ref, f, geo.joints, terms, k - 1)
+        alive = np.less_equal(np.abs(x).max(axis=1), c.max_deviation)  # NaN compares False: terminated
+        terminated = np.logical_not(alive)
+        truncated = np.logical_and(np.greater_equal(k, self._last), alive)
+        return _Step(obs, reward, terminated, truncated, tau_t, tau_exo, state, q_ref, f, geo.joints, terms,
+                     np.subtract(k, c.step))
 
     def _step_info(self, s: _Step) -> dict[str, Any]:
         """The batched info of a step (module docstring table): new arrays, never modified later."""

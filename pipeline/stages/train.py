@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import shutil
 import sys
 from pathlib import Path
 
@@ -21,13 +22,20 @@ from pipeline.train.export import write_model_dir
 from pipeline.train.run import train
 
 
-def main(args: argparse.Namespace) -> None:
-    params = load_params(args.params)
-    outcome = train(args.case, params, checkpoint_dir=args.checkpoints / args.case, live_dir=args.live / args.case,
-                    source=args.params, progress=not args.no_progress)
+def train_case(case: str, params: dict, models_dir: Path, checkpoints_dir: Path, live_dir: Path,
+               source: str | Path = "params.yaml", progress: bool = True) -> Path:
+    """Train ``case`` (resuming from ``checkpoints_dir/<case>``), write ``models_dir/<case>/``, return it.
+
+    The training-state checkpoint exists only to resume an interrupted run: once the model directory
+    is written it is deleted, so a later run with other settings starts afresh instead of meeting a
+    checkpoint of a different configuration.
+    """
+    checkpoint_dir = Path(checkpoints_dir) / case
+    outcome = train(case, params, checkpoint_dir=checkpoint_dir, live_dir=Path(live_dir) / case,
+                    source=source, progress=progress)
     s = outcome.setup
     resolved = {
-        "case": args.case,
+        "case": case,
         "seed": params.get("seed"),
         "train": dataclasses.asdict(s.cfg),
         "agent": dataclasses.asdict(s.agent_cfg),
@@ -39,7 +47,15 @@ def main(args: argparse.Namespace) -> None:
         "training_steps": outcome.training_steps,
         "device": str(s.device),
     }
-    path = write_model_dir(args.models / args.case, s.agent, s.env, resolved)
+    path = write_model_dir(Path(models_dir) / case, s.agent, s.env, resolved)
+    shutil.rmtree(checkpoint_dir, ignore_errors=True)
+    return path
+
+
+def main(args: argparse.Namespace) -> None:
+    params = load_params(args.params)
+    path = train_case(args.case, params, args.models, args.checkpoints, args.live, source=args.params,
+                      progress=not args.no_progress)
     print(f"wrote {path}/")
 
 

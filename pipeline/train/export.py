@@ -94,12 +94,6 @@ CONTROLLER_FILE = "controller.pt"
 CONFIG_FILE = "config.yaml"
 
 
-def controller_from_agent(agent: Any, f_max: np.ndarray) -> Controller:
-    """The agent's acting policy (its TD7 checkpoint policy, when checkpoints are on) as a Controller."""
-    modules = agent.export_modules(use_checkpoint=True)
-    return Controller(modules["encoder"], modules["actor"], f_max)
-
-
 def write_model_dir(path: str | Path, agent: Any, env: Any, resolved: dict[str, Any]) -> Path:
     """``path/`` with actor.pt and encoder.pt (state dicts), controller.pt and config.yaml, atomically.
 

@@ -120,7 +120,9 @@ def build(case: str, params: dict[str, Any], references: list[Reference], source
     obs_dim = int(env.single_observation_space.shape[0])
     action_dim = int(env.single_action_space.shape[0])
     n_groups = len(movement_groups(references))
-    agent = TD7(obs_dim, action_dim, agent_cfg, n_groups=n_groups, device=device, seed=seed, total_env_steps=cfg.steps)
+    # the budget only enters the agent through the noise decay schedule
+    agent = TD7(obs_dim, action_dim, agent_cfg, n_groups=n_groups, device=device, seed=seed,
+                total_env_steps=cfg.steps if agent_cfg.noise_decay else None)
     trainer = Trainer(env, agent, seed=seed, group_fn=_movement_group if agent_cfg.per_group_replay else _one_group)
     spec = {
         "case": case, "seed": seed, "obs_dim": obs_dim, "action_dim": action_dim, "n_groups": n_groups,
@@ -240,7 +242,11 @@ def train(
     if checkpoint_dir is not None:
         saved = checkpoint.load(checkpoint_dir, setup.spec, map_location=setup.device)
         if saved is not None:
-            trainer.load_state_dict(saved.trainer)
+            try:
+                trainer.load_state_dict(saved.trainer)
+            except (ValueError, KeyError, RuntimeError) as exc:
+                raise ConfigError(Path(checkpoint_dir) / checkpoint.STATE_FILE,
+                                  f"checkpoint does not fit this run ({exc}); delete it to train afresh") from None
             checkpoint.restore_torch_rng(saved.torch_rng)
             history = saved.history
             resumed_from = saved.env_steps
@@ -285,13 +291,13 @@ def train(
                     bar.set_postfix_str(f"return {row['train/return']:.1f}, suppression {_suppression_text(row)}")
                 log.debug("%s: %s", case, row)
                 window = Window()
-            if v % ckpt_vsteps == 0 or v == total_vsteps:
-                recent = [r for r in live.history[-max(1, ckpt_vsteps // log_vsteps):] if "train/return" in r]
-                if recent:
-                    log.info("%s: %d/%d steps, %d updates, return %.1f, suppression %s, %.0f steps/s", case,
-                             trainer.env_steps, total_vsteps * n_envs, setup.agent.training_steps,
-                             recent[-1]["train/return"], _suppression_text(recent[-1]), recent[-1]["train/steps_per_s"])
-            if checkpoint_dir is not None and (v % ckpt_vsteps == 0 or v == total_vsteps):
+            at_checkpoint = v % ckpt_vsteps == 0 or v == total_vsteps
+            last = next((r for r in reversed(live.history) if "train/return" in r), None)
+            if at_checkpoint and last is not None:
+                log.info("%s: %d/%d steps, %d updates, return %.1f, suppression %s, %.0f steps/s", case,
+                         trainer.env_steps, total_vsteps * n_envs, setup.agent.training_steps,
+                         last["train/return"], _suppression_text(last), last["train/steps_per_s"])
+            if checkpoint_dir is not None and at_checkpoint:
                 checkpoint.save(checkpoint_dir, checkpoint.TrainingState(
                     spec=setup.spec, trainer=trainer.state_dict(), env_steps=trainer.env_steps,
                     history=live.history, torch_rng=checkpoint.capture_torch_rng()))

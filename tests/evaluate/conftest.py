@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from evalproject import MOVEMENTS, N_STEPS, SUBJECT
+from .evalproject import MOVEMENTS, N_STEPS, SUBJECT
 
 from pipeline.config import compose
 

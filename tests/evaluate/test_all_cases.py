@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 import pytest
-from evalproject import SUBJECT, write_params
+from .evalproject import SUBJECT, write_params
 
 from pipeline.config import compose
 from pipeline.evaluate import rollout

@@ -7,7 +7,7 @@ import shutil
 
 import pandas as pd
 import pytest
-from evalproject import small_params, write_params
+from .evalproject import small_params, write_params
 
 from pipeline.stages import evaluate as evaluate_stage
 from pipeline.stages import report as report_stage
@@ -40,7 +40,7 @@ def test_evaluate_writes_metrics_episodes_and_plots(evaluated):
     eps = pd.read_csv(evaluated / "evaluation" / "EFE" / "episodes.csv")
     assert len(eps) == 4 * 2 * 2 and set(eps["movement"]) == {"shoulder_flexion", "elbow_flexion"}
     axis = pd.read_csv(evaluated / "plots" / "EFE" / "tremor_axis.csv")
-    assert list(axis.columns) == ["t_s", "reference_deg", "td7_deg", "none_deg", "oracle_deg", "classical_deg"]
+    assert list(axis.columns) == ["step", "t_s", "reference_deg", "td7_deg", "none_deg", "oracle_deg", "classical_deg"]
     assert (evaluated / "plots" / "EFE" / "td7.csv").exists()
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-import _arm_motion as am
+from . import _arm_motion as am
 from pipeline.imu.calibration import (
     CalibrationConfig,
     align_tilt,

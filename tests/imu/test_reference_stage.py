@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 import yaml
 
-import _arm_motion as am
+from . import _arm_motion as am
 from pipeline.config import PARAMS_FILE, load_params
 from pipeline.io import read_parquet_metadata, write_parquet
 from pipeline.stages.reference import main

@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[2]
 #: The stages ``Project.repro`` reproduces: the data stages (``reference`` names the foreach group,
 #: so ``dvc repro reference`` runs ingest -> fuse -> reference of every subject). Set to ``()`` (the
 #: whole pipeline) once train/evaluate run with the smoke budgets of conf/experiment/smoke.yaml.
-REPRO_TARGETS: tuple[str, ...] = ("reference",)
+REPRO_TARGETS: tuple[str, ...] = ()
 
 #: Hydra overrides every copy's params.yaml is composed with (and `dvc exp run` must repeat).
 OVERRIDES: tuple[str, ...] = ("experiment=smoke",)

@@ -6,7 +6,7 @@ import shutil
 from collections.abc import Iterator
 
 import pytest
-from _dvc_project import ROOT, Project, shipped_files, subprocess_env, venv_bin
+from ._dvc_project import ROOT, Project, shipped_files, subprocess_env, venv_bin
 
 
 @pytest.fixture(scope="session")

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import pandas as pd
 import pytest
-from _dvc_project import Project, data_stages, stages_of
+from ._dvc_project import Project, data_stages, stages_of
 
 from pipeline.imu.virtual_subject import generate_subject
 from pipeline.io import read_parquet_metadata

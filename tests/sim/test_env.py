@@ -61,3 +61,33 @@ def test_render_returns_an_rgb_frame(ref_path):
     frame = env.render()
     assert frame.ndim == 3 and frame.shape[2] == 3 and frame.dtype == np.uint8 and frame.std() > 0
     env.close()
+
+
+@pytest.mark.parametrize("mode", ["paper", "sensor"])
+def test_step_is_env_0_of_the_batched_core(ref_path, mode):
+    from pipeline.sim.env import _first
+    from pipeline.sim.vector_env import make_vector_env
+
+    sim = {"env": {"observation": {"mode": mode}}}
+    env = gym.make("TremorExo-v0", references=[ref_path], sim_cfg=sim, case="SAA-EFE", seed=3)
+    core = make_vector_env([ref_path], sim, 1, "train", 3, "SAA-EFE", autoreset=False)
+    obs, info = env.reset(seed=1)
+    core_obs, core_info = core.reset(seed=1)
+    np.testing.assert_array_equal(obs, core_obs[0])
+    assert info.keys() == core_info.keys() and info["episode"] == 0
+    rng = np.random.default_rng(0)
+    for _ in range(35):  # into the second episode (29 steps each)
+        a = rng.uniform(-1, 1, 7).astype(np.float32)
+        obs, r, term, trunc, info = env.step(a)
+        c_obs, c_r, c_term, c_trunc, c_info = core.advance(a[None])
+        np.testing.assert_array_equal(obs, c_obs[0])
+        assert (r, term, trunc) == (c_r[0], c_term[0], c_trunc[0]) and isinstance(r, float)
+        expected = _first(c_info)
+        assert info.keys() == expected.keys()
+        for key, value in expected.items():
+            assert type(info[key]) is type(value), key
+            np.testing.assert_array_equal(info[key] if key != "reward_terms" else list(info[key].values()),
+                                          value if key != "reward_terms" else list(value.values()), err_msg=key)
+        if term or trunc:
+            env.reset()
+            core.reset_envs(np.arange(1))

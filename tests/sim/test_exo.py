@@ -191,3 +191,62 @@ def test_evaluate_returns_what_the_separate_calls_return():
     np.testing.assert_allclose(geo.attachments, p2, atol=1e-15)
     np.testing.assert_allclose(geo.joints, exo.joint_positions(q), atol=1e-15)
     assert geo.matrix.shape == (8, 7, 7) and geo.joints.shape == (8, 4, 3)
+
+
+def _reference_geometry(exo: CableExo, q: np.ndarray, shifts: np.ndarray):
+    """Torque matrix and path points by the plain formulas: scipy rotations, a loop over segments, np.cross."""
+    from scipy.spatial.transform import Rotation
+
+    from pipeline.arm import FOREARM_LENGTH, UPPER_ARM_LENGTH
+    from pipeline.sim.kinematics import JOINT_BODY
+
+    r_tu, r_tf = segment_rotations(q)
+    r_th = r_tf * Rotation.from_euler("XY", np.stack([q[:, 5], -q[:, 6]], axis=1))
+    rot = [np.broadcast_to(np.eye(3), (len(q), 3, 3)), r_tu.as_matrix(), r_tf.as_matrix(), r_th.as_matrix()]
+    origin = [np.zeros((len(q), 3)), np.broadcast_to(SHOULDER_CENTRE, (len(q), 3))]
+    origin.append(origin[1] - UPPER_ARM_LENGTH * rot[1][:, :, 2])
+    origin.append(origin[2] - FOREARM_LENGTH * rot[2][:, :, 2])
+    sfe_x = np.stack([np.cos(q[:, 0]), np.zeros(len(q)), np.sin(q[:, 0])], axis=1)  # Ry(−SFE)·x
+    axes = [np.broadcast_to([0.0, -1.0, 0.0], (len(q), 3)), sfe_x, -rot[1][:, :, 2], -rot[1][:, :, 1],
+            rot[2][:, :, 2], rot[2][:, :, 0], -rot[3][:, :, 1]]
+    local = np.broadcast_to(exo.point_local, (len(q),) + exo.point_local.shape).copy()
+    local[:, exo.n_cables : 2 * exo.n_cables] += shifts
+    pts = np.stack([(rot[b] @ local[:, i, :, None])[..., 0] + origin[b] for i, b in enumerate(exo.point_body)], axis=1)
+    m = np.zeros((len(q), 7, exo.n_cables))
+    for (i, k), cable in zip(exo.segments, exo.segment_cable):
+        u = (pts[:, i] - pts[:, k]) / np.linalg.norm(pts[:, i] - pts[:, k], axis=1, keepdims=True)
+        for j in range(7):
+            sign = float(exo.point_body[k] >= JOINT_BODY[j]) - float(exo.point_body[i] >= JOINT_BODY[j])
+            lever = np.cross(pts[:, k] - origin[JOINT_BODY[j]], u)
+            m[:, j, cable] += sign * np.sum(axes[j] * lever, axis=1)
+    return m, pts
+
+
+@pytest.mark.parametrize(
+    "layout", [ExoLayoutConfig(), _hand_layout(), _paper_plus()], ids=["paper", "with_hand_cable", "paper_plus_guides"]
+)
+@pytest.mark.parametrize("n", [1, 2, 9, 40])  # np.matmul below 9 poses, broadcasting above
+def test_fast_geometry_equals_the_plain_formulas(layout, n):
+    exo = CableExo(layout)
+    rng = np.random.default_rng(n)
+    q = rng.uniform(-np.pi, np.pi, size=(n, 7))
+    shifts = rng.uniform(-0.025, 0.025, size=(n, exo.n_cables, 3))
+    m_ref, pts_ref = _reference_geometry(exo, q, shifts)
+    for _ in range(2):  # the second call reuses the scratch buffers
+        geo = exo.evaluate(q, shifts)
+        np.testing.assert_allclose(geo.matrix, m_ref, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(exo.path_points(q, shifts), pts_ref, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(geo.attachments, pts_ref[:, exo.n_cables : 2 * exo.n_cables], rtol=0, atol=1e-12)
+    shared = shifts[0]
+    np.testing.assert_allclose(exo.torque_matrix(q, shared), _reference_geometry(exo, q, np.broadcast_to(shared, shifts.shape))[0], rtol=0, atol=1e-12)
+    assert geo.matrix.flags.c_contiguous
+
+
+def test_returned_geometry_is_not_overwritten_by_the_next_call():
+    exo = CableExo()
+    q = _poses(2)
+    geo = exo.evaluate(q)
+    kept = [geo.matrix.copy(), geo.anchors.copy(), geo.attachments.copy(), geo.joints.copy()]
+    exo.evaluate(_poses(2, seed=5))
+    for a, b in zip(kept, [geo.matrix, geo.anchors, geo.attachments, geo.joints]):
+        np.testing.assert_array_equal(a, b)

@@ -199,10 +199,11 @@ def test_factory_reads_the_sim_section_of_params_yaml(refs, repo_root):
             sim_parts({"env": bad})
 
 
-def test_pickled_env_resumes_identically(refs):
+@pytest.mark.parametrize("mode", ["paper", "sensor"])
+def test_pickled_env_resumes_identically(refs, mode):
     import pickle
 
-    env = _env(refs, n=2)
+    env = _env(refs, n=2, mode=mode)
     env.reset(seed=4)
     a = np.full((2, 7), -0.5, np.float32)
     for _ in range(50):  # into the second episode
@@ -213,3 +214,27 @@ def test_pickled_env_resumes_identically(refs):
         np.testing.assert_array_equal(out_a[0], out_b[0])
         np.testing.assert_array_equal(out_a[1], out_b[1])
         np.testing.assert_array_equal(out_a[4]["deviation_free"], out_b[4]["deviation_free"])
+
+
+@pytest.mark.parametrize("mode", ["paper", "sensor"])
+def test_returned_data_is_new_every_step_and_never_modified_later(refs, mode):
+    import copy
+
+    from gymnasium.utils.passive_env_checker import data_shares_objects
+
+    env = _env(refs, n=3, mode=mode)
+    held = [(env.reset(seed=2),) * 2]
+    rng = np.random.default_rng(0)
+    for _ in range(45):  # across the autoreset at step 39
+        out = env.step(rng.uniform(-1, 1, (3, 7)).astype(np.float32))
+        assert not data_shares_objects(held[-1][0], out)
+        held.append((out, copy.deepcopy(out)))
+    for live, frozen in held[1:]:
+        for a, b in zip(live[:4], frozen[:4]):
+            np.testing.assert_array_equal(a, b)
+        for key, value in frozen[4].items():
+            if isinstance(value, dict):
+                for term, v in value.items():
+                    np.testing.assert_array_equal(live[4][key][term], v)
+            else:
+                np.testing.assert_array_equal(live[4][key], value, err_msg=key)

@@ -38,7 +38,8 @@ def test_stage_writes_model_dir_config_and_curves(tmp_path, caplog):
     curves = tmp_path / "live" / "EFE" / "plots" / "metrics" / "train"
     for name in ("return.tsv", "suppression/EFE.tsv", "reward/torque.tsv", "steps_per_s.tsv"):
         assert (curves / name).exists(), name
-    assert (tmp_path / "checkpoints" / "EFE" / "state.pt").exists()
+    # the training state only serves to resume an interrupted run: gone once the model is written
+    assert not (tmp_path / "checkpoints" / "EFE").exists()
     assert "training 480 environment steps" in caplog.text
 
 
@@ -85,3 +86,13 @@ def test_case_axes():
     assert case_axes("SAA-EFE").tolist() == [1, 3]
     with pytest.raises(ConfigError):
         case_axes("EFE-EFE")
+
+
+def test_a_larger_budget_continues_from_the_finished_run(tmp_path):
+    params = tiny_params(tmp_path)
+    refs = load_references(tmp_path / "refs")
+    first = train("EFE", params, refs, checkpoint_dir=tmp_path / "ck", progress=False)
+    params["train"]["steps"] = 960  # several more episodes: updates run in bursts at episode ends
+    more = train("EFE", params, refs, checkpoint_dir=tmp_path / "ck", progress=False)
+    assert first.env_steps == 480 and more.resumed_from == 480 and more.env_steps == 960
+    assert more.training_steps > first.training_steps
