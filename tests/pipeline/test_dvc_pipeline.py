@@ -156,3 +156,52 @@ def test_exp_run_rejects_a_typo_before_any_stage(project: Project):
     assert result.ran == set(), result
     assert (project.root / "params.yaml").read_text() == before
     assert not (project.root / "processed").exists()
+
+
+def test_same_config_and_seed_give_identical_models_and_metrics(reproduced: Project):
+    """Determinism on CPU: retraining and re-evaluating from scratch reproduces every figure exactly."""
+    import torch
+
+    if not reproduced.full_pipeline:
+        pytest.skip("REPRO_TARGETS covers only the data stages")
+    root = reproduced.root
+    metrics_before = (root / "metrics" / "EFE.json").read_bytes()
+    weights_before = torch.load(root / "models" / "EFE" / "actor.pt")
+    result = reproduced.repro("--force", "--single-item", "train@EFE")
+    assert "train@EFE" in result.ran, result
+    weights_after = torch.load(root / "models" / "EFE" / "actor.pt")
+    assert weights_before.keys() == weights_after.keys()
+    assert all(torch.equal(weights_before[k], weights_after[k]) for k in weights_before)
+    reproduced.repro("--force", "--single-item", "evaluate@EFE")
+    assert (root / "metrics" / "EFE.json").read_bytes() == metrics_before
+
+
+def test_interrupted_training_leaves_no_corrupt_output_and_resumes(reproduced: Project):
+    """SIGINT (Ctrl-C) during `dvc repro` of training: no model left half-written; a rerun resumes."""
+    import os
+    import signal
+    import subprocess
+    import time
+
+    if not reproduced.full_pipeline:
+        pytest.skip("REPRO_TARGETS covers only the data stages")
+    root = reproduced.root
+    reproduced.set_param("train.steps", 4000)  # long enough to be interrupted after a checkpoint
+    state = root / "checkpoints" / "EFE" / "state.pt"
+    env = {**reproduced.env, "PYTHONPATH": str(root)}
+    proc = subprocess.Popen(["dvc", "repro", "train@EFE"], cwd=root, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    deadline = time.monotonic() + 300
+    while not state.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert proc.poll() is None, f"training ended before it could be interrupted:\n{proc.communicate()[0]}"
+    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal sends to the foreground group
+    output = proc.communicate(timeout=120)[0]
+    assert proc.returncode != 0, output
+    assert not (root / "models" / "EFE").exists(), "a half-trained model was left behind"
+    assert not list(state.parent.glob("*.tmp")), "a temporary checkpoint file was left behind"
+
+    resumed = reproduced.repro("--single-item", "train@EFE")
+    assert "resumed from" in resumed.output, resumed
+    assert (root / "models" / "EFE" / "controller.pt").is_file()
+    assert not state.parent.exists(), "the training state outlives the finished model"
