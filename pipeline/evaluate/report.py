@@ -38,7 +38,7 @@ PAPER_PUBLISHED: dict[str, dict[str, Any]] = {
 }
 
 CONTROLLER_LABEL = {"td7": "TD7 (ours)", "none": "no exoskeleton", "oracle": "oracle (privileged)",
-                    "classical": "classical (DOB + BMFLC)"}
+                    "classical": "classical (DOB + AR predictor)"}
 COLOURS = {"td7": "tab:blue", "none": "tab:gray", "oracle": "tab:green", "classical": "tab:orange"}
 
 
@@ -153,7 +153,7 @@ def figure_suppression_per_case(episodes: pd.DataFrame, path: Path, controllers:
     """Fig. 4 analogue: tremor-band power reduction (mean over tremor axes) per case, box per controller."""
     cases = list(dict.fromkeys(episodes["case"]))
     ctrls = [c for c in controllers if c != "none" and c in set(episodes["controller"])]
-    fig, ax = plt.subplots(figsize=(min(16.0, 3.0 + 0.4 * len(cases) * max(1, len(ctrls))), 4.5))
+    fig, ax = plt.subplots(figsize=(min(16.0, max(7.0, 3.0 + 0.4 * len(cases) * max(1, len(ctrls)))), 4.5))
     width = 0.8 / max(1, len(ctrls))
     clipped = []
     for k, ctrl in enumerate(ctrls):

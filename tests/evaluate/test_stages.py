@@ -47,7 +47,7 @@ def test_evaluate_writes_metrics_episodes_and_plots(evaluated):
 def test_report_writes_markdown_figures_and_summary(evaluated):
     text = (evaluated / "reports" / "report.md").read_text()
     assert "| EFE | **Endrei et al. 2025 (published)** | 99.5 | 65.4 | 80.1 | EFE 74.2 |" in text
-    assert "oracle (privileged)" in text and "classical (DOB + BMFLC)" in text
+    assert "oracle (privileged)" in text and "classical (DOB + AR predictor)" in text
     for png in ("suppression_per_case.png", "per_movement_EFE.png", "trajectory_EFE.png"):
         assert (evaluated / "reports" / png).stat().st_size > 5000
         assert f"]({png})" in text
