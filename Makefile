@@ -35,10 +35,13 @@ bench-imu: $(STAMP)
 	$(BIN)/python -m bench.imu
 
 bench-env: $(STAMP)
+	$(BIN)/python -m bench.physics
 	$(BIN)/python -m bench.env
 
+# updates/s and controller latency, then a whole default-budget training run (a few minutes)
 bench-agent: $(STAMP)
 	$(BIN)/python -m bench.agent
+	$(BIN)/python -m bench.training
 
 # Rewrite params.yaml from conf/ (DVC does this itself on `dvc exp run`).
 params: $(STAMP)

@@ -75,8 +75,8 @@ sim:
     max_deviation_deg: 360.0
     observation: {mode: paper, force_history: 3, tremor_history: 6, pose_history: 2, sensor_history: 4,
       angle_noise_deg: 0.5, rate_noise: 0.02}
-    reward: {w_axis: 0.5, w_torque: 0.9, w_force: 0.05, w_smooth: 0.05, w_unwanted: 0.5, torque_eps: 0.05,
-      unwanted_scale: 2.5}
+    reward: {w_axis: 0.5, w_torque: 0.9, w_force: 0.25, w_smooth: 0.05, w_unwanted: 1.0, torque_eps: 0.05,
+      unwanted_scale: 0.25}
   dt: 0.025
   body: {mass: 81.5, hand_length: 0.19}
   anatomy:

@@ -13,3 +13,9 @@ train:
   checkpoint_every: 250000
   log_every: 20000
   device: auto            # a GPU when present
+sim:
+  env:
+    reward:               # the paper's weights (eq. 12)
+      w_force: 0.05
+      w_unwanted: 0.5
+      unwanted_scale: 2.5

@@ -34,15 +34,27 @@ _TORQUE_GAIN = 1.0 / (1.0 - _E_INV)
 
 @dataclass
 class RewardConfig:
-    """Weights of the five terms (the paper's) and the normalisers that keep each bounded."""
+    """Weights of the five terms and the normalisers that keep each bounded.
+
+    Defaults depart from the paper's weights (``RewardConfig.paper()``: 0.05 force, 0.5 unwanted,
+    s_u 2.5 N·m): force 0.25, unwanted 1.0 with s_u = 0.25 N·m. Measured on the default budget
+    (EFE, test ranges): the paper's weights let TD7 pull the shoulder cables for nothing (0.26 N·m
+    off-axis torque, 4.5° slow SAA deviation); these cut that to the oracle's 0.016 N·m and the
+    worst-joint slow deviation to ≈ 2.4° at 73–74 % tremor-band power removal (2 seeds).
+    """
 
     w_axis: float = 0.5
     w_torque: float = 0.9
-    w_force: float = 0.05
+    w_force: float = 0.25
     w_smooth: float = 0.05
-    w_unwanted: float = 0.5
+    w_unwanted: float = 1.0
     torque_eps: float = 0.05  # ε_i of r_torque as a fraction of axis i's maximum tremor torque
-    unwanted_scale: float = 2.5  # s_u, N·m of torque on non-tremor axes that costs 1 − e⁻¹ of w_unwanted
+    unwanted_scale: float = 0.25  # s_u, N·m of torque on non-tremor axes that costs 1 − e⁻¹ of w_unwanted
+
+    @classmethod
+    def paper(cls) -> "RewardConfig":
+        """The paper's weights (eq. 12), with this module's bounded terms."""
+        return cls(w_force=0.05, w_unwanted=0.5, unwanted_scale=2.5)
 
     def __post_init__(self) -> None:
         if self.torque_eps <= 0 or self.unwanted_scale <= 0:

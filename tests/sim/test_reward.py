@@ -76,14 +76,18 @@ def test_force_costs_and_unwanted_torque_counts_only_off_the_tremor_axes():
     assert -1.0 < t_off["unwanted"][0] < 0.0
 
 
-def test_reward_is_the_weighted_sum_of_the_terms_with_the_papers_weights():
-    cfg = RewardConfig()
+def test_paper_preset_has_the_papers_weights():
+    cfg = RewardConfig.paper()
     assert (cfg.w_axis, cfg.w_torque, cfg.w_force, cfg.w_smooth, cfg.w_unwanted) == (0.5, 0.9, 0.05, 0.05, 0.5)
+
+
+def test_reward_is_the_weighted_sum_of_the_terms_with_the_papers_weights():
+    cfg = RewardConfig.paper()
     rng = np.random.default_rng(0)
     n = 16
     mask = rng.random((n, 7)) < 0.4
     args = [rng.normal(size=(n, 7)), rng.normal(size=(n, 7))] + [rng.uniform(0, 20, (n, 7)) for _ in range(3)]
-    r, t = _reward()(args[0], args[1], mask, *args[2:])
+    r, t = _reward(cfg)(args[0], args[1], mask, *args[2:])
     expected = sum(getattr(cfg, f"w_{k}") * t[k] for k in TERMS)
     np.testing.assert_allclose(r, expected)
     assert all(np.isfinite(v).all() for v in t.values())

@@ -11,11 +11,11 @@ observation:
   sensor_history: 4       # samples of measured joint angles and rates (sensor mode)
   angle_noise_deg: 0.5    # 1σ IMU joint-angle noise, deg
   rate_noise: 0.02        # 1σ IMU joint-rate noise, rad/s
-reward:                   # the paper's weights (eq. 12)
-  w_axis: 0.5
+reward:                   # eq. 12's terms; force/unwanted weights and s_u depart from the paper's
+  w_axis: 0.5             # (0.05, 0.5, 2.5 N·m: experiment=paper), see pipeline/sim/reward.py
   w_torque: 0.9
-  w_force: 0.05
+  w_force: 0.25
   w_smooth: 0.05
-  w_unwanted: 0.5
+  w_unwanted: 1.0
   torque_eps: 0.05        # ε of r_torque, fraction of the axis's maximum tremor torque
-  unwanted_scale: 2.5     # N·m of torque on non-tremor axes that costs (1 − 1/e) of w_unwanted
+  unwanted_scale: 0.25    # N·m of torque on non-tremor axes that costs (1 − 1/e) of w_unwanted
