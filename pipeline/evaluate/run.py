@@ -60,13 +60,13 @@ class Evaluation:
 
 
 def reference_files(params: dict[str, Any], root: Path, source: str | Path) -> list[Path]:
-    """``<root>/<train.reference_dir>/<subject>.parquet`` for the subjects the case was trained on."""
-    train = params.get("train", {}) or {}
-    subjects = list(train.get("subjects") or []) or list(section(params, "data.subjects", source))
-    if not subjects:
-        raise ConfigError(source, "no subjects to evaluate on (train.subjects and data.subjects are empty)")
-    ref_dir = train.get("reference_dir", "processed/reference")
-    return [root / ref_dir / f"{s}.parquet" for s in subjects]
+    """The reference files the case was trained on: the training stage's own rule
+    (``<root>/<train.reference_dir>/<subject>.parquet`` for ``train.subjects`` or ``data.subjects``)."""
+    from pipeline.train.config import TrainConfig
+    from pipeline.train.run import reference_files as training_reference_files
+
+    cfg = typed(TrainConfig, params.get("train") or {}, source, "train")
+    return training_reference_files(cfg, params, root)
 
 
 def sim_for(controller: str, sim: Any) -> Any:
