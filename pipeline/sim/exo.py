@@ -101,6 +101,7 @@ class ExoGeometry:
     anchors: np.ndarray  # [N, n, 3] p1
     attachments: np.ndarray  # [N, n, 3] p2 (shifted)
     joints: np.ndarray  # [N, 4, 3] shoulder, elbow, wrist centres, hand centre of mass
+    lengths: np.ndarray  # [N, n] m, path length of every cable (anchor → guides → attachment)
 
 
 def torques(matrix: np.ndarray, forces: np.ndarray, precision: np.ndarray | None = None) -> np.ndarray:
@@ -145,8 +146,8 @@ class _Work(FrameWork):
         self.lever_product = BatchedProduct(self.pair[0:6, s:].transpose(1, 0, 2), self.pair[3:9, :s], self.lever)
         self.segment = right[:s]  # E_s [S, 3, N]
         self.square = np.empty((s, 3, n))
-        self.inv_norm = np.empty((s, n))
-        self.inv_norm_b = self.inv_norm[None]
+        self.norm = np.empty((s, n))  # |E_s|, m
+        self.norm_b = self.norm[None]
         self.scale = np.empty((7, s, n))
         self.lever_n, self.scale_n = self.lever.transpose(2, 0, 1), self.scale.transpose(2, 0, 1)
 
@@ -267,18 +268,23 @@ class CableExo:
             np.matmul(self._map_shifted, w.g_shifted, out=w.cols_flat)
         return w
 
-    def _geometry(self, q: np.ndarray, shifts: np.ndarray | None) -> tuple[np.ndarray, _Work]:
-        """(M [N, 7, n], the workspace with W)."""
+    def _geometry(self, q: np.ndarray, shifts: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, _Work]:
+        """(M [N, 7, n], path lengths [N, n] m, the workspace with W)."""
         w = self._columns(q, shifts)
+        return (*self._torques(w), w)
+
+    def _torques(self, w: _Work) -> tuple[np.ndarray, np.ndarray]:
+        """(M [N, 7, n], path lengths [N, n] m), fresh arrays, from the workspace's W."""
         np.multiply(*w.outer_args, out=w.outer)
         np.matmul(_CROSS, w.outer_flat, out=w.pair_flat)
         w.lever_product()  # lever[j, s] = (a_j, c_j × a_j)·(Q_s × E_s, E_s)
         np.multiply(w.segment, w.segment, out=w.square)
-        np.add.reduce(w.square, axis=1, out=w.inv_norm)
-        np.power(w.inv_norm, -0.5, out=w.inv_norm)
-        np.multiply(self._neg_sign, w.inv_norm_b, out=w.scale)
+        np.sqrt(np.add.reduce(w.square, axis=1, out=w.norm), out=w.norm)
+        np.divide(self._neg_sign, w.norm_b, out=w.scale)
         matrix = np.multiply(w.lever_n, w.scale_n, out=np.empty(w.lever_n.shape))  # C order, as pickles are
-        return (matrix if self._sum is None else matrix @ self._sum), w
+        if self._sum is None:
+            return matrix, w.norm.T.copy()
+        return matrix @ self._sum, w.norm.T @ self._sum
 
     def cable_points(self, q: np.ndarray, shifts: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(p1, p2), each [N, n, 3] m in T: anchors and attachments at poses q [N, 7] rad.
@@ -294,9 +300,7 @@ class CableExo:
 
     def cable_lengths(self, q: np.ndarray, shifts: np.ndarray | None = None) -> np.ndarray:
         """[N, n] m: length of every cable's path at poses q [N, 7] rad."""
-        e = self._columns(q, shifts).cols[self._right.start : self._right.start + self._n_seg, 0:3]
-        seg = np.sqrt((e * e).sum(axis=1)).T  # [N, S]
-        return seg if self._sum is None else seg @ self._sum
+        return self._geometry(q, shifts)[1]
 
     def torque_matrix(self, q: np.ndarray, shifts: np.ndarray | None = None) -> np.ndarray:
         """M [N, 7, n] N·m per N of tension: τ = M · F at poses q [N, 7] rad (module docstring)."""
@@ -304,11 +308,54 @@ class CableExo:
 
     def evaluate(self, q: np.ndarray, shifts: np.ndarray | None = None) -> ExoGeometry:
         """Torque matrix, cable end points and joint positions at poses q [N, 7] rad from one FK."""
-        matrix, w = self._geometry(q, shifts)
+        matrix, lengths, w = self._geometry(q, shifts)
         n = self.n_cables
         ends = w.points[:, : 2 * n].copy()  # [N, 2n, 3]
-        return ExoGeometry(matrix, ends[:, :n], ends[:, n:], w.points[:, self._joints].copy())
+        return ExoGeometry(matrix, ends[:, :n], ends[:, n:], w.points[:, self._joints].copy(), lengths)
+
+    def batch(self, n: int) -> "ExoBatch":
+        """N arms of this layout whose attachment shifts are set once per episode (``ExoBatch``)."""
+        return ExoBatch(self, n)
 
     def joint_positions(self, q: np.ndarray) -> np.ndarray:
         """[N, 4, 3] m in T: shoulder, elbow, wrist centres and the hand's centre of mass."""
         return self._columns(q, None).points[:, self._joints].copy()
+
+
+class ExoBatch:
+    """N arms of one layout, each with attachment shifts that stay put between steps.
+
+    The environment's per-step call: ``set_shifts(rows, shifts)`` at a reset writes the shifts
+    [len(rows), n, 3] m (attachment body frames) of those arms once; ``step(q)`` at poses q [N, 7]
+    rad returns fresh (M [N, 7, n] N·m/N, path lengths [N, n] m, joints [N, 4, 3] m) — the
+    numbers ``CableExo.evaluate(q, shifts)`` gives, without rewriting the shifts every step.
+    """
+
+    def __init__(self, exo: CableExo, n: int):
+        self.exo, self.n = exo, n
+        self._work = _Work(exo, n)
+        rows, cols = exo._shift_index
+        self._shift_rows, self._shift_cols = rows[:, None], cols[:, None]
+
+    def __getstate__(self) -> dict:
+        # the workspace is views of its own buffers (they do not survive pickling): keep its shifts only
+        return {"exo": self.exo, "n": self.n, "shift_t": self._work.shift_t}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(state["exo"], state["n"])
+        self._work.shift_t[...] = state["shift_t"]
+
+    def set_shifts(self, rows: np.ndarray, shifts: np.ndarray) -> None:
+        """Shifts [len(rows), n, 3] m of arms ``rows`` (indices into the batch)."""
+        rows = np.asarray(rows, dtype=np.int64).reshape(-1)
+        values = np.asarray(shifts, dtype=float).reshape(len(rows), -1).T  # [3n, len(rows)]
+        self._work.shift_t[self._shift_rows, self._shift_cols, rows[None, :]] = values
+
+    def step(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(M [N, 7, n], path lengths [N, n] m, joint points [N, 4, 3] m) at poses q [N, 7] rad."""
+        w, exo = self._work, self.exo
+        w.compute(q)
+        w.shift_product()
+        np.matmul(exo._map_shifted, w.g_shifted, out=w.cols_flat)
+        matrix, lengths = exo._torques(w)
+        return matrix, lengths, w.points[:, exo._joints].copy()

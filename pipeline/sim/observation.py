@@ -13,7 +13,7 @@ been applied) and the pose histories repeat the initial pose. float32, shape [N,
 | --- | --- | --- | --- |
 | force | 7 delivered cable forces F(t−1) … F(t−H_F), N | ``force_history`` (3) | F / F_max ∈ [0, 1] |
 | tremor | 7 tremor torques τ(t−1) … τ(t−H_τ), N·m | ``tremor_history`` (3) | τ / max tremor torque of the axis |
-| cable | 7 cable lengths ‖p1 − p2‖ at poses t … t−H_p+1, m ("actuator end positions") | ``pose_history`` (2) | (L − L at the zero pose) / 0.25 m |
+| cable | 7 cable path lengths (anchor → guides → attachment) at poses t … t−H_p+1, m ("actuator end positions") | ``pose_history`` (2) | (L − L at the zero pose) / 0.25 m |
 | joint | shoulder, elbow, wrist centre and hand centre of mass, 4 × (x, y, z) m, torso frame | ``pose_history`` (2) | (p − shoulder centre) / 0.88 m |
 
 The paper does not list how its 38 position values split; ours are 2 × (7 lengths + 12 joint

@@ -30,6 +30,9 @@ import numpy as np
 TERMS: tuple[str, ...] = ("axis", "torque", "force", "smooth", "unwanted")
 _E_INV = float(np.exp(-1.0))
 _TORQUE_GAIN = 1.0 / (1.0 - _E_INV)
+# compute's rows: the three exp-shaped terms last and side by side (one exp for all three)
+_ROW_TERM = (0, 3, 1, 2, 4)  # row r holds TERMS[_ROW_TERM[r]]: axis, smooth, torque, force, unwanted
+_TERM_ROW = np.argsort(_ROW_TERM)  # TERMS[t] is row _TERM_ROW[t]
 
 
 @dataclass
@@ -70,6 +73,7 @@ class Reward:
     def __init__(self, config: RewardConfig, f_max: np.ndarray, max_tremor_torque: np.ndarray, f_elbow: float, f_shoulder: float):
         self.config = config
         self.weights = np.array([getattr(config, f"w_{t}") for t in TERMS])
+        self._weights_rows = self.weights[list(_ROW_TERM)]
         self.eps = config.torque_eps * np.asarray(max_tremor_torque, dtype=float)  # [7] N·m
         self.inv_jerk_scale = 1.0 / (2.0 * np.asarray(f_max, dtype=float))  # [7] 1/N
         self.inv_force_scale = 1.0 / (f_elbow + f_shoulder)
@@ -78,14 +82,14 @@ class Reward:
         self._work: _Work | None = None  # per-step work arrays, sized for the last N
 
     def _weights_for(self, mask: np.ndarray) -> np.ndarray:
-        """[..., 5, 7] per-axis weights of the five sums (normalisers and signs folded in)."""
+        """[..., 5, 7] per-axis weights of the five sums in ``_ROWS`` order (normalisers and signs folded in)."""
         m = mask.astype(float)
         inv_n = 1.0 / np.maximum(m.sum(axis=-1, keepdims=True), 1.0)
         w = np.empty(mask.shape[:-1] + (5, mask.shape[-1]))
         w[..., 0, :] = m * inv_n  # share of tremor axes reduced
-        w[..., 1, :] = m * inv_n  # ρ
-        w[..., 2, :] = -self.inv_force_scale  # −ΣF/(F_e + F_s)
-        w[..., 3, :] = -(self.inv_jerk_scale**2) / mask.shape[-1]  # −mean normalised jerk²
+        w[..., 1, :] = -(self.inv_jerk_scale**2) / mask.shape[-1]  # −mean normalised jerk²
+        w[..., 2, :] = -m * inv_n  # −ρ
+        w[..., 3, :] = -self.inv_force_scale  # −ΣF/(F_e + F_s)
         w[..., 4, :] = (m - 1.0) * self.inv_unwanted  # −Σ_U abs(τ_x)/s_u
         return w
 
@@ -123,19 +127,16 @@ class Reward:
         np.abs(tau_tremor, out=abs_t)
         np.abs(np.add(tau_tremor, tau_exo, out=abs_r), out=abs_r)
         rows[0][...] = np.less(abs_r, abs_t, out=w.reduced)
-        np.divide(np.add(abs_r, w.eps, out=abs_r), np.add(abs_t, w.eps, out=abs_t), out=rows[1])
-        rows[2][...] = forces
         np.subtract(forces, np.multiply(forces_prev, w.two, out=jerk), out=jerk)  # F − 2F⁻¹ + F⁻²
         np.add(jerk, forces_prev2, out=jerk)
-        np.multiply(jerk, jerk, out=rows[3])
+        np.multiply(jerk, jerk, out=rows[1])
+        np.divide(np.add(abs_r, w.eps, out=abs_r), np.add(abs_t, w.eps, out=abs_t), out=rows[2])
+        rows[3][...] = forces
         np.abs(tau_exo, out=rows[4])
-        out = np.multiply(w.per_axis, w.weights, out=w.per_axis).sum(axis=2)  # [N, 5]
-        torque = out[:, 1]
-        np.exp(np.negative(torque, out=torque), out=torque)
-        np.multiply(np.subtract(torque, w.e_inv, out=torque), w.torque_gain, out=torque)
-        np.expm1(out[:, 2], out=out[:, 2])
-        np.expm1(out[:, 4], out=out[:, 4])
-        return out @ self.weights, out
+        sums = np.multiply(w.per_axis, w.weights, out=w.per_axis).sum(axis=2)  # [N, 5], _ROWS order
+        bounded = sums[:, 2:]  # (−ρ, −ΣF/(F_e+F_s), −Σ_U abs(τ_x)/s_u) -> the exp-shaped terms
+        np.subtract(np.multiply(np.exp(bounded, out=bounded), w.gain, out=bounded), w.offset, out=bounded)
+        return sums @ self._weights_rows, sums.take(_TERM_ROW, axis=1)
 
     def __getstate__(self) -> dict:
         return {**self.__dict__, "_mask": None, "_work": None}  # work arrays are views: rebuilt on use
@@ -153,7 +154,8 @@ class _Work:
         self.weights = np.broadcast_to(weights, (n, 5, j)).copy()
         self.eps = np.broadcast_to(eps, (n, j)).copy()
         self.two = np.full((n, j), 2.0)
-        self.e_inv = np.full(n, _E_INV)
-        self.torque_gain = np.full(n, _TORQUE_GAIN)
+        # exp-shaped terms: torque (exp(−ρ) − e⁻¹)/(1 − e⁻¹), force and unwanted exp(·) − 1
+        self.gain = np.broadcast_to([_TORQUE_GAIN, 1.0, 1.0], (n, 3)).copy()
+        self.offset = np.broadcast_to([_TORQUE_GAIN * _E_INV, 1.0, 1.0], (n, 3)).copy()
         self.abs_t, self.abs_r, self.jerk = np.zeros((n, j)), np.zeros((n, j)), np.zeros((n, j))
         self.reduced = np.zeros((n, j), dtype=bool)

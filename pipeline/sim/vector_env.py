@@ -175,12 +175,6 @@ class _StepConstants:
         self.step = np.ones(n, dtype=np.int64)
 
 
-def _lengths(geo: Any, n: int | None = None) -> np.ndarray:
-    """[n, cables] cable lengths ‖p1 − p2‖ (m) of the first ``n`` poses of an ``ExoGeometry``."""
-    d = geo.anchors[:n] - geo.attachments[:n]
-    return np.sqrt((d * d).sum(axis=-1))
-
-
 class TremorExoVectorEnv(VectorEnv):
     """N arm–tremor–exoskeleton episodes stepped as arrays (module docstring).
 
@@ -260,7 +254,8 @@ class TremorExoVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, n)
         self.action_space = batch_space(self.single_action_space, n)
         self._sensor = cfg.observation.mode == "sensor"
-        self._cable_zero = _lengths(self.exo.evaluate(np.zeros((1, N_JOINTS))))[0]  # m, at the zero pose
+        self._cable_zero = self.exo.cable_lengths(np.zeros((1, N_JOINTS)))[0]  # m, path lengths at the zero pose
+        self._exo_batch = self.exo.batch(2 * n)  # the arms [:N] and their twins [N:], same shifts
 
         self.dynamics = JointDynamics(self.dt, *self.nominal_anatomy, n=n)
         self.dynamics.phi = np.array(self.dynamics.phi)  # writable for n = 1 too (reset re-discretises rows)
@@ -278,11 +273,10 @@ class TremorExoVectorEnv(VectorEnv):
         self._f2 = np.zeros((n, nc))
         self._matrix = np.zeros((n, N_JOINTS, nc))  # torque matrix at the current pose
         self._q2 = np.zeros((2 * n, N_JOINTS))
-        self._shifts2 = np.zeros((2 * n, nc, 3))  # attachment shifts of the arm and (the same) of its twin
         self._arange = np.arange(n)
         self._mask_b = np.broadcast_to(self.tremor_mask, (n, N_JOINTS))
         self._episode_info: dict[str, np.ndarray] = {}  # per-episode info entries (reset_envs)
-        self._scratch = {"d": np.zeros((n, nc, 3)), "len": np.zeros((n, nc)), "pts": np.zeros((n, 4, 3)),
+        self._scratch = {"pts": np.zeros((n, 4, 3)),
                          "meas": np.zeros((n, _N_MEAS)), "row": np.zeros(n, dtype=np.int64)}
         self._c = _StepConstants(n, self.f_max, self.max_tremor_torque, self._cable_zero, self.max_deviation)
         self._renderer = None
@@ -347,13 +341,13 @@ class TremorExoVectorEnv(VectorEnv):
             self._tremor_seq[i, n_steps:] = 0.0
             self._precision[i] = ep.precision
             self._shifts[i] = ep.shifts
-            self._shifts2[i] = self._shifts2[self.num_envs + i] = ep.shifts
             noise = rng.standard_normal((n_steps + 1, 2 * _N_MEAS))
             noise[:, :_N_MEAS] *= np.deg2rad(self.config.observation.angle_noise_deg)
             noise[:, _N_MEAS:] *= self.config.observation.rate_noise
             self._noise[i, : n_steps + 1] = noise
             anatomy.append((ep.inertia, ep.damping, ep.stiffness))
         self.dynamics.set(ids, *(np.stack([a[j] for a in anatomy]) for j in range(3)))
+        self._exo_batch.set_shifts(np.concatenate([ids, ids + self.num_envs]), np.concatenate([self._shifts[ids]] * 2))
         self._z[ids] = 0.0
         self._k[ids] = 0
         self._f1, self._f2 = self._f1.copy(), self._f2.copy()  # the last step's info["forces"] is _f1: not in place
@@ -374,7 +368,7 @@ class TremorExoVectorEnv(VectorEnv):
             ob.fill(ids, "mask", self._mask_b[ids].astype(np.float32))
         else:
             ob.fill(ids, "tremor", 0.0)
-            ob.fill(ids, "cable", (_lengths(geo) - self._cable_zero) / CABLE_SCALE)
+            ob.fill(ids, "cable", (geo.lengths - self._cable_zero) / CABLE_SCALE)
             ob.fill(ids, "joint", joint_features(geo.joints))
 
     # -------------------------------------------------------------------------------- geometry
@@ -435,8 +429,8 @@ class TremorExoVectorEnv(VectorEnv):
         q2 = self._q2  # poses of the arm [:N] and of its twin [N:], one kinematics call for both
         np.add(q_ref, x, out=q2[:n])
         np.add(q_ref, x_free, out=q2[n:])
-        geo = self.exo.evaluate(q2, self._shifts2)
-        self._matrix = geo.matrix[:n]
+        matrix, lengths, joints = self._exo_batch.step(q2)
+        self._matrix = matrix[:n]
 
         reward, terms = self.reward_fn.compute(tau_t, tau_exo, self.tremor_mask, f, self._f1, self._f2)
         self._f2, self._f1 = self._f1, f
@@ -451,17 +445,16 @@ class TremorExoVectorEnv(VectorEnv):
             np.divide(np.add(v, noise[:, _N_MEAS:], out=v), c.rate_scale, out=ob.slot("rate"))
         else:
             np.divide(tau_t, c.max_tremor, out=ob.slot("tremor"))
-            d = np.subtract(geo.anchors[:n], geo.attachments[:n], out=tmp["d"])
-            length = np.sqrt(np.multiply(d, d, out=d).sum(axis=-1, out=tmp["len"]), out=tmp["len"])
+            length = lengths[:n]
             np.divide(np.subtract(length, c.cable_zero, out=length), c.cable_scale, out=ob.slot("cable"))
-            p = np.subtract(geo.joints[:n], c.shoulder, out=tmp["pts"])
+            p = np.subtract(joints[:n], c.shoulder, out=tmp["pts"])
             np.divide(p, c.position_scale, out=ob.slot("joint").reshape(p.shape))
         obs = ob.advance()
 
         alive = np.less_equal(np.abs(x).max(axis=1), c.max_deviation)  # NaN compares False: terminated
         terminated = np.logical_not(alive)
         truncated = np.logical_and(np.greater_equal(k, self._last), alive)
-        return _Step(obs, reward, terminated, truncated, tau_t, tau_exo, state, q_ref, f, geo.joints, terms,
+        return _Step(obs, reward, terminated, truncated, tau_t, tau_exo, state, q_ref, f, joints, terms,
                      np.subtract(k, c.step))
 
     def _step_info(self, s: _Step) -> dict[str, Any]:
