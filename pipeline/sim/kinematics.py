@@ -170,7 +170,7 @@ class FrameWork:
         np.cos(qt, out=self._cos)
         np.sin(qt, out=self._sin)
         np.negative(self._sin, out=self._minus_sin)
-        np.take(self.table, self._source, axis=0, out=self._frames_flat)
+        np.take(self.table, self._source, axis=0, out=self._frames_flat, mode="clip")  # unbuffered: indices are valid
         self._products[0]()
         self._products[1]()
         self._products[2]()

@@ -27,12 +27,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-TERMS: tuple[str, ...] = ("axis", "torque", "force", "smooth", "unwanted")
+# The order of ``compute``'s rows: the exp-shaped terms last and side by side (one exp for all of them).
+TERMS: tuple[str, ...] = ("axis", "smooth", "torque", "force", "unwanted")
+_EXP_TERMS = slice(2, 5)
 _E_INV = float(np.exp(-1.0))
 _TORQUE_GAIN = 1.0 / (1.0 - _E_INV)
-# compute's rows: the three exp-shaped terms last and side by side (one exp for all three)
-_ROW_TERM = (0, 3, 1, 2, 4)  # row r holds TERMS[_ROW_TERM[r]]: axis, smooth, torque, force, unwanted
-_TERM_ROW = np.argsort(_ROW_TERM)  # TERMS[t] is row _TERM_ROW[t]
 
 
 @dataclass
@@ -73,7 +72,6 @@ class Reward:
     def __init__(self, config: RewardConfig, f_max: np.ndarray, max_tremor_torque: np.ndarray, f_elbow: float, f_shoulder: float):
         self.config = config
         self.weights = np.array([getattr(config, f"w_{t}") for t in TERMS])
-        self._weights_rows = self.weights[list(_ROW_TERM)]
         self.eps = config.torque_eps * np.asarray(max_tremor_torque, dtype=float)  # [7] N·m
         self.inv_jerk_scale = 1.0 / (2.0 * np.asarray(f_max, dtype=float))  # [7] 1/N
         self.inv_force_scale = 1.0 / (f_elbow + f_shoulder)
@@ -82,7 +80,7 @@ class Reward:
         self._work: _Work | None = None  # per-step work arrays, sized for the last N
 
     def _weights_for(self, mask: np.ndarray) -> np.ndarray:
-        """[..., 5, 7] per-axis weights of the five sums in ``_ROWS`` order (normalisers and signs folded in)."""
+        """[..., 5, 7] per-axis weights of the five sums in ``TERMS`` order (normalisers and signs folded in)."""
         m = mask.astype(float)
         inv_n = 1.0 / np.maximum(m.sum(axis=-1, keepdims=True), 1.0)
         w = np.empty(mask.shape[:-1] + (5, mask.shape[-1]))
@@ -133,10 +131,10 @@ class Reward:
         np.divide(np.add(abs_r, w.eps, out=abs_r), np.add(abs_t, w.eps, out=abs_t), out=rows[2])
         rows[3][...] = forces
         np.abs(tau_exo, out=rows[4])
-        sums = np.multiply(w.per_axis, w.weights, out=w.per_axis).sum(axis=2)  # [N, 5], _ROWS order
-        bounded = sums[:, 2:]  # (−ρ, −ΣF/(F_e+F_s), −Σ_U abs(τ_x)/s_u) -> the exp-shaped terms
+        terms = np.multiply(w.per_axis, w.weights, out=w.per_axis).sum(axis=2)  # [N, 5]
+        bounded = terms[:, _EXP_TERMS]  # (−ρ, −ΣF/(F_e+F_s), −Σ_U abs(τ_x)/s_u) -> the exp-shaped terms
         np.subtract(np.multiply(np.exp(bounded, out=bounded), w.gain, out=bounded), w.offset, out=bounded)
-        return sums @ self._weights_rows, sums.take(_TERM_ROW, axis=1)
+        return terms @ self.weights, terms
 
     def __getstate__(self) -> dict:
         return {**self.__dict__, "_mask": None, "_work": None}  # work arrays are views: rebuilt on use

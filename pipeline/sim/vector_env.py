@@ -165,7 +165,7 @@ class _StepConstants:
     def __init__(self, n: int, f_max: np.ndarray, max_tremor: np.ndarray, cable_zero: np.ndarray, max_dev: float):
         full = lambda v, shape: np.broadcast_to(np.asarray(v, dtype=float), shape).copy()  # noqa: E731
         nc = len(f_max)
-        self.zero, self.half, self.one = full(0.0, (n, nc)), full(0.5, (n, nc)), full(1.0, (n, nc))
+        self.minus_one, self.one = full(-1.0, (n, nc)), full(1.0, (n, nc))
         self.f_max = full(f_max, (n, nc))  # N
         self.max_tremor = full(max_tremor, (n, N_JOINTS))  # N·m
         self.cable_zero, self.cable_scale = full(cable_zero, (n, nc)), full(CABLE_SCALE, (n, nc))  # m
@@ -263,6 +263,7 @@ class TremorExoVectorEnv(VectorEnv):
         self._tremor_seq = np.zeros((n, max_len, N_JOINTS))
         self._noise = np.zeros((n, max_len, 2 * _N_MEAS))
         self._precision = np.ones((n, nc))
+        self._half_force = np.broadcast_to(0.5 * self.f_max, (n, nc)).copy()  # N, F_max·precision/2
         self._shifts = np.zeros((n, nc, 3))
         self._ref = np.zeros(n, dtype=np.int64)
         self._start = np.zeros(n, dtype=np.int64)
@@ -340,6 +341,7 @@ class TremorExoVectorEnv(VectorEnv):
             self._tremor_seq[i, :n_steps] = self.tremor.episode(rng, n_steps, self.dt, self.tremor_mask, ep.tremor)
             self._tremor_seq[i, n_steps:] = 0.0
             self._precision[i] = ep.precision
+            self._half_force[i] = 0.5 * self.f_max * ep.precision
             self._shifts[i] = ep.shifts
             noise = rng.standard_normal((n_steps + 1, 2 * _N_MEAS))
             noise[:, :_N_MEAS] *= np.deg2rad(self.config.observation.angle_noise_deg)
@@ -410,10 +412,9 @@ class TremorExoVectorEnv(VectorEnv):
         (``_StepConstants``), since numpy's per-call overhead dominates at N = 1.
         """
         n, k, c, tmp = self.num_envs, self._k, self._c, self._scratch
-        f = np.array(actions, dtype=float)  # delivered forces, = forces(actions) * precision
-        np.multiply(np.add(f, c.one, out=f), c.half, out=f)
-        np.minimum(np.maximum(f, c.zero, out=f), c.one, out=f)
-        np.multiply(np.multiply(f, c.f_max, out=f), self._precision, out=f)
+        f = np.maximum(actions, c.minus_one)  # delivered forces (a + 1)/2 · F_max · precision, a clipped to [−1, 1]
+        np.minimum(f, c.one, out=f)
+        np.multiply(np.add(f, c.one, out=f), self._half_force, out=f)
         tau_exo = np.matmul(self._matrix, f[:, :, None])[:, :, 0]
         tau_t = self._tremor_seq[self._arange, k]
         z = self._z
@@ -425,7 +426,7 @@ class TremorExoVectorEnv(VectorEnv):
 
         x, x_free = state[:, :N_JOINTS, 0], state[:, :N_JOINTS, 1]
         row = np.add(self._start, k, out=tmp["row"])
-        q_ref = self._q_ref[row]
+        q_ref = self._q_ref.take(row, axis=0)
         q2 = self._q2  # poses of the arm [:N] and of its twin [N:], one kinematics call for both
         np.add(q_ref, x, out=q2[:n])
         np.add(q_ref, x_free, out=q2[n:])
