@@ -63,11 +63,12 @@ class TremorExoEnv(gym.Env):
         self._action = np.zeros((1, self.core.n_cables), dtype=np.float32)
         self._episode_src: dict | None = None  # the core's per-episode info that _episode_info was made from
         self._episode_info: dict[str, Any] = {}
+        self._mask = np.zeros(N_JOINTS, dtype=bool)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         obs, info = self.core.reset(seed=seed)
-        return obs[0], {"q_ref": info["q_ref"][0], **self._per_episode()}
+        return obs[0], {"q_ref": info["q_ref"][0], **self._per_episode(), "tremor_mask": self._mask.copy()}
 
     def step(self, action):
         self._action[0] = action
@@ -83,17 +84,21 @@ class TremorExoEnv(gym.Env):
             "hand_pos": joints[0, 3],
             "hand_pos_free": joints[1, 3],
             **self._per_episode(),
+            "tremor_mask": self._mask.copy(),
             "step": s.step.item(),
             "reward_terms": dict(zip(TERMS, s.terms[0].tolist())),
         }
         return s.obs[0], s.reward.item(), s.terminated.item(), s.truncated.item(), info
 
     def _per_episode(self) -> dict[str, Any]:
-        """``_first`` of the core's per-episode info entries (redone only when the core resets), a new mask."""
+        """``_first`` of the core's per-episode info entries (redone only when the core resets).
+
+        Its ``tremor_mask`` is shared: callers put a copy of ``self._mask`` in each info."""
         src = self.core._episode_info
         if src is not self._episode_src:
             self._episode_src, self._episode_info = src, _first(src)
-        return {**self._episode_info, "tremor_mask": self._episode_info["tremor_mask"].copy()}
+            self._mask = self._episode_info["tremor_mask"]
+        return self._episode_info
 
     def render(self):
         if self.render_mode is None:

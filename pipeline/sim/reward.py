@@ -131,7 +131,10 @@ class Reward:
         np.divide(np.add(abs_r, w.eps, out=abs_r), np.add(abs_t, w.eps, out=abs_t), out=rows[2])
         rows[3][...] = forces
         np.abs(tau_exo, out=rows[4])
-        terms = np.multiply(w.per_axis, w.weights, out=w.per_axis).sum(axis=2)  # [N, 5]
+        if w.block is not None:  # one mask for all envs: Σ_j weight[t, j]·row_t[j] as one matrix product
+            terms = w.per_axis_flat @ w.block  # [N, 5]
+        else:
+            terms = np.multiply(w.per_axis, w.weights, out=w.per_axis).sum(axis=2)
         bounded = terms[:, _EXP_TERMS]  # (−ρ, −ΣF/(F_e+F_s), −Σ_U abs(τ_x)/s_u) -> the exp-shaped terms
         np.subtract(np.multiply(np.exp(bounded, out=bounded), w.gain, out=bounded), w.offset, out=bounded)
         return terms @ self.weights, terms
@@ -149,7 +152,10 @@ class _Work:
         self.n = n
         self.per_axis = np.zeros((n, 5, j))
         self.rows = [self.per_axis[:, t] for t in range(5)]
+        self.per_axis_flat = self.per_axis.reshape(n, 5 * j)
         self.weights = np.broadcast_to(weights, (n, 5, j)).copy()
+        # [5·7, 5] block diagonal: column t holds weights[t] in rows 7t … 7t + 6 (a shared mask only)
+        self.block = None if weights.ndim > 2 else (weights[:, :, None] * np.eye(5)[:, None, :]).reshape(5 * j, 5)
         self.eps = np.broadcast_to(eps, (n, j)).copy()
         self.two = np.full((n, j), 2.0)
         # exp-shaped terms: torque (exp(−ρ) − e⁻¹)/(1 − e⁻¹), force and unwanted exp(·) − 1
