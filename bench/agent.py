@@ -5,7 +5,9 @@ actor 300, 8 movement sub-buffers × 128), observation 80 and action 7 as in the
 environment, replay filled with 100k random transitions. Each figure: ``--repeats`` timings of
 ``--updates`` updates after a warm-up; best and median are printed (the machine may be shared:
 the median is the honest figure, the best the least disturbed one). Reference (original TD7 code,
-this machine): 20 updates/s with 1 thread, 31 with 2, at the original sizes.
+this machine): 20 updates/s with 1 thread, 31 with 2, at the original sizes. On CPU it also prints
+the FLOPs of one update (torch's ``FlopCounterMode``) and the measured float32 GEMM rate: their
+ratio is the most updates/s this CPU allows without changing what is computed.
 """
 
 from __future__ import annotations
@@ -74,6 +76,30 @@ def updates_per_second(agents: list, updates: int, repeats: int, warmup: int, de
     return rates
 
 
+def flops_per_update(agent) -> float:
+    """FLOPs of one update, averaged over a critic-only and a critic + actor update (torch's counter)."""
+    from torch.utils.flop_counter import FlopCounterMode
+
+    total = 0
+    for _ in range(2):  # the actor learns every policy_update_interval = 2 updates
+        with FlopCounterMode(display=False) as counter:
+            agent.train_step()
+        total += counter.get_total_flops()
+    return total / 2
+
+
+def matmul_gflops(threads: int, repeats: int = 200) -> float:
+    """Measured float32 GEMM rate at the networks' shapes (batch 256 × 512 × 512), GFLOP/s."""
+    torch.set_num_threads(threads)
+    x, w = torch.randn(256, 512), torch.randn(512, 512)
+    for _ in range(20):
+        x @ w
+    t0 = time.perf_counter()
+    for _ in range(repeats):
+        x @ w
+    return 2 * 256 * 512 * 512 * repeats / (time.perf_counter() - t0) / 1e9
+
+
 def policy_latency_ms(agent: TD7, repeats: int = 2000) -> tuple[float, float]:
     """Median and 99th percentile latency of one TorchScript control step (batch 1) in ms."""
     policy = torch.jit.script(agent.export_modules()["policy"])
@@ -107,6 +133,14 @@ def main(argv: list[str] | None = None) -> None:
         if name.startswith("original") and args.device == "cpu" and not args.no_baseline:
             agents.append(make_unfused(args.fill))
             labels.append("  unfused baseline (same sizes)")
+        if args.device == "cpu":
+            flops = [flops_per_update(a) for a in agents]
+            print(f"{name}: {flops[0] / 1e9:.2f} GFLOP per update" + (
+                f" (unfused baseline {flops[1] / 1e9:.2f})" if len(flops) > 1 else ""), flush=True)
+            for threads in args.threads:
+                peak = matmul_gflops(threads)
+                print(f"  float32 GEMM {peak:5.1f} GFLOP/s with {threads} thread(s): at most "
+                      f"{peak * 1e9 / flops[0]:.1f} updates/s if the update were nothing but GEMMs", flush=True)
         for threads in args.threads:
             torch.set_num_threads(threads)
             rates = updates_per_second(agents, args.updates, args.repeats, args.warmup, args.device)
