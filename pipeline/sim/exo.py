@@ -41,6 +41,7 @@ from pipeline.sim.kinematics import (
     BODY_ORIGIN_ZERO,
     HAND_LENGTH,
     JOINT_BODY,
+    MOVES,
     N_COLUMNS,
     BatchedProduct,
     FrameWork,
@@ -212,8 +213,8 @@ class CableExo:
         self.segment_cable = np.array([s[2] for s in segments])  # [S]
         n_seg = len(segments)
         # [7, S]: +1 where only Q's body is distal to joint j, −1 only P's, else 0 (P × u = Q × u on the line)
-        distal_q = self.point_body[self.segments[:, 1]][None, :] >= JOINT_BODY[:, None]
-        distal_p = self.point_body[self.segments[:, 0]][None, :] >= JOINT_BODY[:, None]
+        distal_q = MOVES[self.point_body[self.segments[:, 1]]].T  # [7, S]
+        distal_p = MOVES[self.point_body[self.segments[:, 0]]].T
         sign = distal_q.astype(float) - distal_p.astype(float)
         self._neg_sign = -sign[:, :, None]  # [7, S, 1]
         self._sum = np.eye(n)[self.segment_cable] if n_seg > n else None  # [S, n] segments → cables

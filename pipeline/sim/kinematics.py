@@ -2,7 +2,9 @@
 
 All positions are metres in the torso frame T (x anterior, y left, z up). Bodies, in chain order
 (``BODIES``): torso (fixed), upper arm (moved by SFE, SAA, SEIR about the shoulder centre), forearm
-(EFE, FPS about the elbow centre), hand (WFE, WRUD about the wrist centre). Every body frame equals
+(EFE, FPS about the elbow centre), hand (WFE, WRUD about the wrist centre), and the forearm cuff: a
+ring on a bearing around the forearm that follows EFE but not FPS (what a cable attached to it
+pulls on exerts no pronation/supination torque). Every body frame equals
 T in orientation at the zero pose and has its origin at its proximal joint centre, so a point fixed
 on a body is given by its torso-frame coordinates at the zero pose.
 
@@ -24,11 +26,17 @@ import numpy as np
 
 from pipeline.arm import ELBOW_CENTRE_ZERO, FOREARM_LENGTH, SHOULDER_CENTRE, UPPER_ARM_LENGTH, WRIST_CENTRE_ZERO
 
-BODIES: tuple[str, ...] = ("torso", "upper_arm", "forearm", "hand")
-#: Index into BODIES of the body each joint moves (with everything distal to it).
+BODIES: tuple[str, ...] = ("torso", "upper_arm", "forearm", "hand", "forearm_cuff")
+#: Index into BODIES of the segment each joint moves first (whose origin is the joint's centre).
 JOINT_BODY = np.array([1, 1, 1, 2, 2, 3, 3])
-#: Body frame origins at the zero pose, [4, 3] m in T.
-BODY_ORIGIN_ZERO = np.stack([np.zeros(3), SHOULDER_CENTRE, ELBOW_CENTRE_ZERO, WRIST_CENTRE_ZERO])
+#: MOVES[b, j]: body b moves with joint j (b is distal to j). The cuff follows the chain up to EFE.
+MOVES = np.array([[b >= JOINT_BODY[j] for j in range(7)] for b in range(4)] + [[True] * 4 + [False] * 3])
+#: The bodies a cable pulling on the forearm may be attached to (forearm, cuff).
+FOREARM_BODIES = (2, 4)
+#: Segments from the shoulder to each body's origin (0 torso, 1 shoulder, 2 elbow, 3 wrist).
+_ORIGIN_DEPTH = (0, 1, 2, 3, 2)
+#: Body frame origins at the zero pose, [5, 3] m in T.
+BODY_ORIGIN_ZERO = np.stack([np.zeros(3), SHOULDER_CENTRE, ELBOW_CENTRE_ZERO, WRIST_CENTRE_ZERO, ELBOW_CENTRE_ZERO])
 #: Hand length wrist → fingertip, m (not in model-facts; ≈ 0.108 × 1.76 m stature, Winter 2009).
 HAND_LENGTH = 0.19
 #: Centre of mass from the proximal joint, fraction of segment length (Plagenhoef 1983; model-facts §2).
@@ -49,8 +57,8 @@ class BodyConfig:
 class ArmPose:
     """Body frames and joint axes of N poses, torso frame, m (batch-first views)."""
 
-    rotation: np.ndarray  # [N, 4, 3, 3] body → T, bodies as BODIES
-    origin: np.ndarray  # [N, 4, 3] body origins: 0, shoulder, elbow, wrist centre
+    rotation: np.ndarray  # [N, 5, 3, 3] body → T, bodies as BODIES
+    origin: np.ndarray  # [N, 5, 3] body origins: 0, shoulder, elbow, wrist centre, elbow
     axis: np.ndarray  # [N, 7, 3] unit joint axes
     centre: np.ndarray  # [N, 7, 3] joint centres
 
@@ -78,16 +86,16 @@ for _j in range(7):
     _ENTRY[_j, _SKEW[_j] == 1] = 9 + _j
     _ENTRY[_j, _SKEW[_j] == -1] = 16 + _j
 #: G's first columns (``frames``): a homogeneous identity [0, 4) (column 3: the constant 1), SAA's
-#: axis (4), then R_TU, R_TF, R_TH (body → T, 3 columns each). Points, axes and segment vectors
-#: of the arm are linear in these columns.
-N_COLUMNS = 14
+#: axis (4), then R_TU, R_TC, R_TF, R_TH (body → T, 3 columns each; C the cuff). Points, axes and
+#: segment vectors of the arm are linear in these columns.
+N_COLUMNS = 17
 ONE = 3
 SAA_AXIS_COL = 4
-#: First column of each body's rotation (torso: the identity, upper arm, forearm, hand).
-BODY_COL = np.array([0, 5, 8, 11])
+#: First column of each body's rotation (torso: the identity, upper arm, forearm, hand, cuff).
+BODY_COL = np.array([0, 5, 11, 14, 8])
 # Joint j's axis is column _AXIS_COL[j] (× _AXIS_SIGN[j]) of the rotation starting at column
 # _AXIS_FRAME_COL[j] (a rotation leaves its own axis fixed; SAA's +x is that of R_SFE·R_SAA).
-_AXIS_FRAME_COL = np.array([0, SAA_AXIS_COL, 5, 5, 8, 8, 11])
+_AXIS_FRAME_COL = np.array([0, SAA_AXIS_COL, 5, 5, 11, 11, 14])
 _AXIS_COL = np.abs(JOINT_AXIS_LOCAL).argmax(axis=1)
 _AXIS_SIGN = JOINT_AXIS_LOCAL.sum(axis=1)
 #: Up to this many poses small matrix products go to np.matmul (call overhead rules), above it to
@@ -136,7 +144,7 @@ class FrameWork:
 
         (R_SFE·R_SAA, R_EFE·R_FPS, R_WFE·R_WRUD)^T      one batched product of the joints' pairs
         R_TU^T = R_SEIR^T·(R_SFE·R_SAA)^T,  (R_EFE·R_FPS·R_WFE·R_WRUD)^T      one batched product
-        R_TF^T, R_TH^T = (R_EFE·R_FPS)^T·R_TU^T, (R_EFE·…·R_WRUD)^T·R_TU^T     one batched product
+        R_TC^T, R_TF^T, R_TH^T = R_EFE^T·R_TU^T, (R_EFE·R_FPS)^T·R_TU^T, (R_EFE·…·R_WRUD)^T·R_TU^T  one
     """
 
     def __init__(self, n: int, extra: int = 0):
@@ -161,7 +169,8 @@ class FrameWork:
         self._products = [
             BatchedProduct(_blocks(g, pair_a), _blocks(g, pair_b), _blocks(g, pairs)),
             BatchedProduct(_blocks(g, [pairs[2], seir])[::-1], _blocks(g, pairs[0:2]), _blocks(g, [5, wrist])),
-            BatchedProduct(_blocks(g, [pairs[1], wrist]), _blocks(g, [5]), _blocks(g, [8, 11])),
+            # R_TC^T, R_TF^T, R_TH^T = (R_EFE, R_EFE·R_FPS, R_EFE·…·R_WRUD)^T·R_TU^T
+            BatchedProduct(_blocks(g, [pair_b[1], pairs[1], wrist]), _blocks(g, [5]), _blocks(g, [8, 11, 14])),
         ]
 
     def compute(self, q: np.ndarray) -> np.ndarray:
@@ -178,12 +187,12 @@ class FrameWork:
 
 
 def frames(q: np.ndarray, work: FrameWork | None = None) -> np.ndarray:
-    """The chain's frames at poses q [N, 7] rad: G = result[:N_COLUMNS], [14, 4, N], batch axis last.
+    """The chain's frames at poses q [N, 7] rad: G = result[:N_COLUMNS], [17, 4, N], batch axis last.
 
-    Per pose, G[:, :, i] is the transpose of the 4×14 matrix [I₄ | R_SFE·R_SAA·x | R_TU | R_TF | R_TH]
+    Per pose, G[:, :, i] is the transpose of the 4×17 matrix [I₄ | R_SFE·R_SAA·x | R_TU | R_TC | R_TF | R_TH]
     (rotations body → T, a fourth row of zeros under them). Every point (homogeneous: fourth
     component 1), origin, axis and segment vector of the arm is v = Σ_c λ_c·G[c] for constant
-    λ [14] (``point_coefficients``, ``axis_coefficients``), so one matrix product maps the frames to
+    λ [17] (``point_coefficients``, ``axis_coefficients``), so one matrix product maps the frames to
     all of them. With ``work`` (N poses) the result is its buffer, overwritten by the next call.
     """
     q = np.asarray(q, dtype=float).reshape(-1, 7)
@@ -192,21 +201,22 @@ def frames(q: np.ndarray, work: FrameWork | None = None) -> np.ndarray:
 
 
 def point_coefficients(body: int, local: np.ndarray) -> np.ndarray:
-    """λ [14] with p = Σ λ_c·G[c] (``frames``): the point fixed at ``local`` (m, body frame) on BODIES[body]."""
+    """λ [17] with p = Σ λ_c·G[c] (``frames``): the point fixed at ``local`` (m, body frame) on BODIES[body]."""
     lam = np.zeros(N_COLUMNS)
     lam[ONE] = 1.0
     lam[BODY_COL[body] : BODY_COL[body] + 3] += local
-    if body >= 1:
+    depth = _ORIGIN_DEPTH[body]
+    if depth >= 1:
         lam[0:3] += SHOULDER_CENTRE
-    if body >= 2:
+    if depth >= 2:
         lam[BODY_COL[1] + 2] -= UPPER_ARM_LENGTH  # elbow = shoulder − L_u·(R_TU z)
-    if body >= 3:
+    if depth >= 3:
         lam[BODY_COL[2] + 2] -= FOREARM_LENGTH  # wrist = elbow − L_f·(R_TF z)
     return lam
 
 
 def axis_coefficients(joint: int) -> np.ndarray:
-    """λ [14] with a_j = Σ λ_c·G[c]: joint j's unit axis in T (a direction: fourth component 0)."""
+    """λ [17] with a_j = Σ λ_c·G[c]: joint j's unit axis in T (a direction: fourth component 0)."""
     lam = np.zeros(N_COLUMNS)
     lam[_AXIS_FRAME_COL[joint] + _AXIS_COL[joint] * (joint != 1)] = _AXIS_SIGN[joint]
     return lam
@@ -233,7 +243,7 @@ def forward_kinematics(q: np.ndarray) -> ArmPose:
 def joint_points_coefficients(hand_length: float = HAND_LENGTH) -> np.ndarray:
     """λ [4, 14]: shoulder, elbow, wrist centres and the hand's centre of mass (``joint_positions``)."""
     hand = point_coefficients(3, np.array([0.0, 0.0, -COM_FRACTION["hand"] * hand_length]))
-    return np.concatenate([_ORIGIN_COEF[1:], hand[None]])
+    return np.concatenate([_ORIGIN_COEF[1:4], hand[None]])
 
 
 def joint_positions(q: np.ndarray, hand_length: float = HAND_LENGTH) -> np.ndarray:

@@ -3,7 +3,8 @@
 Links (frames as ``pipeline.sim.kinematics``: every body frame equals the torso frame T at the zero
 pose, origin at its proximal joint centre, m): ``torso`` (fixed base, box 0.2 × 0.7 × 1.2 m),
 ``upper_arm``, ``forearm``, ``hand``, joined by the revolute chain SFE → SAA → SEIR → EFE → FPS →
-WFE → WRUD through massless links ``after_SFE`` etc. Joint axes and signs are ``pipeline.arm``'s
+WFE → WRUD through massless links ``after_SFE`` etc.; the one between EFE and FPS is the forearm
+cuff ``forearm_cuff`` (``pipeline.sim.kinematics``). Joint axes and signs are ``pipeline.arm``'s
 (SFE −y, SAA +x, SEIR −z, EFE −y, FPS +z, WFE +x, WRUD −y, each in its parent's frame). Segment
 masses and centres of mass: Plagenhoef 1983 fractions of ``BodyConfig.mass`` (model-facts §2).
 Each cable k has fixed marker links ``cable{k}_anchor``, ``cable{k}_attachment`` and
@@ -28,8 +29,8 @@ CHAIN = (
     ("SFE", "torso", "after_SFE", tuple(SHOULDER_CENTRE)),
     ("SAA", "after_SFE", "after_SAA", (0.0, 0.0, 0.0)),
     ("SEIR", "after_SAA", "upper_arm", (0.0, 0.0, 0.0)),
-    ("EFE", "upper_arm", "after_EFE", (0.0, 0.0, -UPPER_ARM_LENGTH)),
-    ("FPS", "after_EFE", "forearm", (0.0, 0.0, 0.0)),
+    ("EFE", "upper_arm", "forearm_cuff", (0.0, 0.0, -UPPER_ARM_LENGTH)),
+    ("FPS", "forearm_cuff", "forearm", (0.0, 0.0, 0.0)),
     ("WFE", "forearm", "after_WFE", (0.0, 0.0, -FOREARM_LENGTH)),
     ("WRUD", "after_WFE", "hand", (0.0, 0.0, 0.0)),
 )
@@ -98,7 +99,7 @@ def build_urdf(exo: CableExo, body: BodyConfig | None = None, shifts: np.ndarray
     ]
     for axis, (name, parent, child, origin) in zip(JOINT_AXIS_LOCAL, CHAIN):
         lo, hi = np.radians(JOINT_RANGE_DEG.get(name, WRIST_RANGE_DEG))
-        if child not in BODIES:
+        if child not in ("upper_arm", "forearm", "hand"):  # massless: the links between, and the cuff
             parts.append(_massless(child))
         parts.append(
             f'<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/>'

@@ -81,6 +81,7 @@ from pipeline.config import PARAMS_FILE, typed
 from pipeline.errors import ConfigError
 from pipeline.sim.anatomy import JointDynamics
 from pipeline.sim.exo import CableExo
+from pipeline.sim.kinematics import FOREARM_BODIES
 from pipeline.sim.observation import (
     ANGLE_SCALE,
     CABLE_SCALE,
@@ -228,8 +229,8 @@ class TremorExoVectorEnv(VectorEnv):
         self.nominal_anatomy = phys.anatomy.matrices()
         self.tremor = TremorGenerator(phys.tremor)
         self.max_tremor_torque = self.tremor.max_torque
-        elbow = self.f_max[self.exo.attachment_body == 2]
-        shoulder = self.f_max[self.exo.attachment_body != 2]
+        on_forearm = np.isin(self.exo.attachment_body, FOREARM_BODIES)
+        elbow, shoulder = self.f_max[on_forearm], self.f_max[~on_forearm]
         self.reward_fn = Reward(
             cfg.reward,
             self.f_max,

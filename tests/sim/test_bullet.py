@@ -11,7 +11,7 @@ from pipeline.arm import JOINTS
 from pipeline.config import CONF_DIR
 from pipeline.sim.bullet import ArmScene
 from pipeline.sim.exo import CableExo, ExoLayoutConfig
-from pipeline.sim.kinematics import BodyConfig, forward_kinematics
+from pipeline.sim.kinematics import BODIES, BodyConfig, forward_kinematics
 from pipeline.sim.physics import physics_config
 from pipeline.sim.urdf import MASS_FRACTION
 
@@ -35,7 +35,7 @@ def test_numpy_kinematics_agrees_with_pybullet_link_frames_to_a_micrometre(scene
     for q in rng.uniform(LOW, HIGH, size=(25, 7)):
         scene.set_pose(q)
         pose = forward_kinematics(q)
-        for b, link in enumerate(("upper_arm", "forearm", "hand"), start=1):
+        for b, link in enumerate(BODIES[1:], start=1):
             pos, rot = scene.link_frame(link)
             np.testing.assert_allclose(pos, pose.origin[0, b], atol=1e-6)
             np.testing.assert_allclose(rot, pose.rotation[0, b], atol=1e-6)
@@ -54,8 +54,9 @@ def test_shifted_attachments_agree_too():
         np.testing.assert_allclose(s.cable_points()[1], exo.cable_points(q[None], shifts)[1][0], atol=1e-6)
 
 
-def test_guide_points_agree_too():
-    exo = CableExo(_paper_plus())
+@pytest.mark.parametrize("layout", ["paper_plus", "cuff"])
+def test_guide_points_agree_too(layout):
+    exo = CableExo(physics_config({"exo": yaml.safe_load((CONF_DIR / "sim" / "exo" / f"{layout}.yaml").read_text())}).exo)
     assert len(exo.point_names) == 2 * exo.n_cables + 2
     q = np.radians([20, -30, 10, 100, 30, 0, 0])
     with ArmScene(exo) as s:

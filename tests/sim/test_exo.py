@@ -32,8 +32,12 @@ def _hand_layout() -> ExoLayoutConfig:
 
 
 @functools.cache
+def _layout(name: str) -> ExoLayoutConfig:
+    return physics_config({"exo": yaml.safe_load((CONF_DIR / "sim" / "exo" / f"{name}.yaml").read_text())}).exo
+
+
 def _paper_plus() -> ExoLayoutConfig:
-    return physics_config({"exo": yaml.safe_load((CONF_DIR / "sim" / "exo" / "paper_plus.yaml").read_text())}).exo
+    return _layout("paper_plus")
 
 
 def _lengths(exo: CableExo, q: np.ndarray, shifts=None) -> np.ndarray:
@@ -43,7 +47,8 @@ def _lengths(exo: CableExo, q: np.ndarray, shifts=None) -> np.ndarray:
 
 
 @pytest.mark.parametrize(
-    "layout", [ExoLayoutConfig(), _hand_layout(), _paper_plus()], ids=["paper", "with_hand_cable", "paper_plus_guides"]
+    "layout", [ExoLayoutConfig(), _hand_layout(), _paper_plus(), _layout("cuff")],
+    ids=["paper", "with_hand_cable", "paper_plus_guides", "forearm_cuff"],
 )
 def test_torque_matrix_is_the_virtual_work_of_the_cable_tension(layout):
     """τ_j = −F·∂L/∂q_j: an independent check of axes, centres, force direction (pull), distal sums, guides."""
@@ -57,6 +62,23 @@ def test_torque_matrix_is_the_virtual_work_of_the_cable_tension(layout):
         dq[j] = h
         dl = (_lengths(exo, q + dq, shifts) - _lengths(exo, q - dq, shifts)) / (2 * h)
         np.testing.assert_allclose(m[:, j], -dl, atol=1e-8)
+
+
+def test_cables_on_the_forearm_cuff_exert_no_pronation_torque_but_still_flex_and_extend():
+    """The cuff follows EFE, not FPS: whatever the pose and attachment shifts, its cables leave FPS alone."""
+    fps = JOINTS.index("FPS")
+    q = _poses(40)
+    shifts = np.random.default_rng(3).uniform(0.0, 0.025, size=(40, 7, 3))
+    cuff, plain = CableExo(_layout("cuff")), CableExo(_paper_plus())
+    elbow = [cuff.names.index("elbow_front"), cuff.names.index("elbow_back")]
+    assert np.abs(cuff.torque_matrix(q, shifts)[:, fps][:, elbow]).max() < 1e-12
+    assert np.abs(plain.torque_matrix(q, shifts)[:, fps][:, elbow]).max() > 1e-3  # on the forearm they twist it
+    m = cuff.torque_matrix(q)
+    assert (m[:, EFE, elbow[0]] > 1e-3).all() and (m[:, EFE, elbow[1]] < -1e-3).all()  # flexes / extends
+    # the cuff's points do not move with FPS, and move with EFE
+    dq = np.zeros(7)
+    dq[fps] = 0.3
+    np.testing.assert_allclose(cuff.cable_points(q + dq, shifts)[1][:, elbow], cuff.cable_points(q, shifts)[1][:, elbow], atol=1e-12)
 
 
 def test_elbow_cables_give_no_shoulder_torque_at_any_pose():
@@ -202,10 +224,13 @@ def _reference_geometry(exo: CableExo, q: np.ndarray, shifts: np.ndarray):
 
     r_tu, r_tf = segment_rotations(q)
     r_th = r_tf * Rotation.from_euler("XY", np.stack([q[:, 5], -q[:, 6]], axis=1))
-    rot = [np.broadcast_to(np.eye(3), (len(q), 3, 3)), r_tu.as_matrix(), r_tf.as_matrix(), r_th.as_matrix()]
+    r_tc = r_tu * Rotation.from_euler("Y", -q[:, 3:4])  # the forearm cuff: after EFE, before FPS
+    rot = [np.broadcast_to(np.eye(3), (len(q), 3, 3)), r_tu.as_matrix(), r_tf.as_matrix(), r_th.as_matrix(), r_tc.as_matrix()]
     origin = [np.zeros((len(q), 3)), np.broadcast_to(SHOULDER_CENTRE, (len(q), 3))]
     origin.append(origin[1] - UPPER_ARM_LENGTH * rot[1][:, :, 2])
     origin.append(origin[2] - FOREARM_LENGTH * rot[2][:, :, 2])
+    origin.append(origin[2])
+    moved_by = [set(), {0, 1, 2}, {0, 1, 2, 3, 4}, set(range(7)), {0, 1, 2, 3}]  # joints that move each body
     sfe_x = np.stack([np.cos(q[:, 0]), np.zeros(len(q)), np.sin(q[:, 0])], axis=1)  # Ry(−SFE)·x
     axes = [np.broadcast_to([0.0, -1.0, 0.0], (len(q), 3)), sfe_x, -rot[1][:, :, 2], -rot[1][:, :, 1],
             rot[2][:, :, 2], rot[2][:, :, 0], -rot[3][:, :, 1]]
@@ -216,14 +241,15 @@ def _reference_geometry(exo: CableExo, q: np.ndarray, shifts: np.ndarray):
     for (i, k), cable in zip(exo.segments, exo.segment_cable):
         u = (pts[:, i] - pts[:, k]) / np.linalg.norm(pts[:, i] - pts[:, k], axis=1, keepdims=True)
         for j in range(7):
-            sign = float(exo.point_body[k] >= JOINT_BODY[j]) - float(exo.point_body[i] >= JOINT_BODY[j])
+            sign = float(j in moved_by[exo.point_body[k]]) - float(j in moved_by[exo.point_body[i]])
             lever = np.cross(pts[:, k] - origin[JOINT_BODY[j]], u)
             m[:, j, cable] += sign * np.sum(axes[j] * lever, axis=1)
     return m, pts
 
 
 @pytest.mark.parametrize(
-    "layout", [ExoLayoutConfig(), _hand_layout(), _paper_plus()], ids=["paper", "with_hand_cable", "paper_plus_guides"]
+    "layout", [ExoLayoutConfig(), _hand_layout(), _paper_plus(), _layout("cuff")],
+    ids=["paper", "with_hand_cable", "paper_plus_guides", "forearm_cuff"],
 )
 @pytest.mark.parametrize("n", [1, 2, 9, 40])  # np.matmul below 9 poses, broadcasting above
 def test_fast_geometry_equals_the_plain_formulas(layout, n):
