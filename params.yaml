@@ -73,10 +73,11 @@ sim:
     tremor_axes: EFE
     assignment: random
     max_deviation_deg: 360.0
+    slow_torque_hz: 1.0
     observation: {mode: paper, force_history: 3, tremor_history: 6, pose_history: 2, sensor_history: 4,
-      angle_noise_deg: 0.5, rate_noise: 0.02}
+      angle_noise_deg: 0.5, rate_noise: 0.02, slow_torque: true}
     reward: {w_axis: 0.5, w_torque: 0.9, w_force: 0.25, w_smooth: 0.05, w_unwanted: 1.0, torque_eps: 0.05,
-      unwanted_scale: 0.25}
+      unwanted_scale: 0.25, w_drift: 1.0, drift_scale_deg: 2.0}
   dt: 0.025
   body: {mass: 81.5, hand_length: 0.19}
   anatomy:

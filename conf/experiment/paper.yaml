@@ -19,3 +19,4 @@ sim:
       w_force: 0.05
       w_unwanted: 0.5
       unwanted_scale: 2.5
+      w_drift: 0.0        # no drift term in the paper

@@ -67,8 +67,10 @@ def allocate_forces(
     off_axis_weight: float = 0.3,
     effort_weight: float = 1e-4,
     iterations: int = 100,
+    extra: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray:
-    """Forces F [N, n] in [0, F_max] minimising Σ_A (M·F − target)² + λ Σ_U (M·F)² + μ Σ (F/F_max)².
+    """Forces F [N, n] in [0, F_max] minimising Σ_A (M·F − target)² + λ Σ_U (M·F)² + μ Σ (F/F_max)²
+    (+ ‖E·F − e‖² with ``extra`` = (E [N, r, n], e [N, r]), further least-squares rows).
 
     ``matrix`` M [N, 7, n] N·m/N (precision folded in), ``target`` [N, 7] N·m (only its tremor axes
     count), ``mask`` [N, 7] or [7] bool tremor axes. Batched FISTA (accelerated projected gradient)
@@ -81,6 +83,10 @@ def allocate_forces(
     aw = a * w[:, :, None]
     h = np.swapaxes(a, 1, 2) @ aw + effort_weight * np.eye(a.shape[2])  # [N, n, n]
     g = (np.swapaxes(aw, 1, 2) @ (target * m)[:, :, None])[:, :, 0]
+    if extra is not None:
+        e_mat = extra[0] * f_max  # [N, r, n] per unit u
+        h = h + np.swapaxes(e_mat, 1, 2) @ e_mat
+        g = g + (np.swapaxes(e_mat, 1, 2) @ extra[1][:, :, None])[:, :, 0]
     d = 1.0 / np.sqrt(np.einsum("nii->ni", h))  # Jacobi scaling: u = d·v
     h = h * d[:, :, None] * d[:, None, :]
     g = g * d
@@ -107,18 +113,38 @@ class NoneController:
 
 
 class OracleController:
-    """Privileged bounded least-squares cancellation of the coming step's tremor torque."""
+    """Privileged bounded least-squares cancellation of the coming step's tremor torque.
 
-    def __init__(self, off_axis_weight: float = 0.3, effort_weight: float = 1e-4, iterations: int = 100):
+    ``drift_weight`` β > 0 adds the slow-torque balance β·Σ_j (d_j/1°)² (N·m² per deg², against the
+    tremor rows' N·m²), d = K⁻¹·s the static deviation the environment's low-passed exoskeleton
+    torque holds after this step (K nominal; s from the observation's ``slow_torque`` block).
+    """
+
+    def __init__(self, off_axis_weight: float = 0.3, effort_weight: float = 1e-4, iterations: int = 100,
+                 drift_weight: float = 0.0):
         self.off_axis_weight, self.effort_weight, self.iterations = off_axis_weight, effort_weight, iterations
+        self.drift_weight = drift_weight
 
     def reset(self, num_envs: int, seed: int | None = None) -> None:
         pass
 
+    def _drift_rows(self, obs: np.ndarray, env: Any, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        from pipeline.sim.observation import SLOW_SCALE
+
+        stiff = env.nominal_anatomy[2]
+        alpha = np.exp(-2.0 * np.pi * env.config.slow_torque_hz * env.dt)
+        d_prev = env.obs_buffer.view(obs, "slow_torque")[:, 0].astype(float) * SLOW_SCALE  # rad
+        w = np.full(stiff.shape[0], np.sqrt(self.drift_weight) / SLOW_SCALE)  # [7] per rad
+        # d_new = α·d_prev + (1 − α)·K⁻¹·M·F; rows w·d_new, target 0
+        e_mat = w[:, None] * ((1.0 - alpha) * (np.linalg.inv(stiff) @ m))
+        return e_mat, -w * alpha * d_prev
+
     def act(self, obs: np.ndarray, env: Any) -> np.ndarray:
         p = env.privileged()
         m = p["torque_matrix"] * p["precision"][:, None, :]
-        f = allocate_forces(m, -p["tremor_torque"], env.tremor_mask, env.f_max, self.off_axis_weight, self.effort_weight, self.iterations)
+        extra = self._drift_rows(obs, env, m) if self.drift_weight > 0 else None
+        f = allocate_forces(m, -p["tremor_torque"], env.tremor_mask, env.f_max, self.off_axis_weight, self.effort_weight,
+                            self.iterations, extra)
         return forces_to_actions(f, env.f_max)
 
 

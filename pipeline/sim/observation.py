@@ -15,6 +15,12 @@ been applied) and the pose histories repeat the initial pose. float32, shape [N,
 | tremor | 7 tremor torques τ(t−1) … τ(t−H_τ), N·m | ``tremor_history`` (3) | τ / max tremor torque of the axis |
 | cable | 7 cable path lengths (anchor → guides → attachment) at poses t … t−H_p+1, m ("actuator end positions") | ``pose_history`` (2) | (L − L at the zero pose) / 0.25 m |
 | joint | shoulder, elbow, wrist centre and hand centre of mass, 4 × (x, y, z) m, torso frame | ``pose_history`` (2) | (p − shoulder centre) / 0.88 m |
+| slow_torque | 7 joints: the exoskeleton torque low-passed (first order, ``sim.env.slow_torque_hz``) up to step t−1, N·m | 1 (``slow_torque: true``) | as the static deviation it holds, K⁻¹·s / 1° (K the nominal stiffness) |
+
+The ``slow_torque`` block (ours, also in sensor mode; ``ObservationConfig.paper()`` drops it) is
+the state of the reward's drift term (``pipeline.sim.reward``): s ← α·s + (1 − α)·τ_exo after every
+step, α = exp(−2π f_c dt), 0 at the episode start; τ_exo = M(pose, shifts)·F is what a device that
+knows its forces and geometry computes. With it in the observation the drift term is Markov.
 
 The paper does not list how its 38 position values split; ours are 2 × (7 lengths + 12 joint
 coordinates) = 38, so that the paper preset (``ObservationConfig.paper()``) is 21 + 21 + 38 = 80.
@@ -30,6 +36,7 @@ knowledge of the reference, the deviation or the tremor torque:
 | rate | measured joint rates (q̇_ref + q̇ + noise), rad/s | ``sensor_history`` (4) | / 5 rad/s |
 | force | delivered cable forces F(t−1) …, N | ``force_history`` (3) | F / F_max |
 | mask | tremor-axis mask, 7 × {0, 1} | 1 | as is |
+| slow_torque | as in paper mode | 1 | K⁻¹·s / 1° |
 
 Noise: white Gaussian, ``angle_noise_deg`` (deg) and ``rate_noise`` (rad/s) 1σ per sample, drawn
 per episode from the episode's rng (so identical for every controller). ``observation_layout()``
@@ -47,6 +54,7 @@ from pipeline.arm import FOREARM_LENGTH, JOINTS, MEASURED_JOINTS, SHOULDER_CENTR
 MODES = ("paper", "sensor")
 ANGLE_SCALE = np.pi / 2  # rad
 RATE_SCALE = 5.0  # rad/s
+SLOW_SCALE = np.pi / 180.0  # rad: the slow_torque block is the static deviation K⁻¹·s in degrees
 CABLE_SCALE = 0.25  # m
 POSITION_SCALE = UPPER_ARM_LENGTH + FOREARM_LENGTH  # m
 JOINT_POINTS = ("shoulder", "elbow", "wrist", "hand")
@@ -61,6 +69,7 @@ class ObservationConfig:
     sensor_history: int = 4  # samples of measured angles and rates (sensor mode)
     angle_noise_deg: float = 0.5  # 1σ measurement noise of a joint angle, deg
     rate_noise: float = 0.02  # 1σ measurement noise of a joint rate, rad/s
+    slow_torque: bool = True  # the low-passed exoskeleton torque block (module docstring)
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -74,7 +83,7 @@ class ObservationConfig:
     @classmethod
     def paper(cls) -> "ObservationConfig":
         """The paper's 80-value layout."""
-        return cls(mode="paper", force_history=3, tremor_history=3, pose_history=2)
+        return cls(mode="paper", force_history=3, tremor_history=3, pose_history=2, slow_torque=False)
 
 
 @dataclass(frozen=True)
@@ -112,6 +121,8 @@ def _blocks(cfg: ObservationConfig, cable_names: tuple[str, ...]) -> list[Block]
             ("force", cable_names, cfg.force_history, past(cfg.force_history)),
             ("mask", JOINTS, 1, ("",)),
         ]
+    if cfg.slow_torque:
+        spec.append(("slow_torque", JOINTS, 1, ("t-1",)))
     blocks, start = [], 0
     for name, feats, hist, stamps in spec:
         blocks.append(Block(name, tuple(feats), hist, start, stamps))

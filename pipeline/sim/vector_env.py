@@ -21,6 +21,7 @@ pose at step k is ``q_ref[k] + q``, joint order ``pipeline.arm.JOINTS``, rad)::
     τ_exo  = M(q_ref[k] + q, shifts) · F                          (N·m; M from pipeline.sim.exo)
     τ      = τ_tremor[k] + τ_exo                                  (N·m, held over dt)
     x      ← Ad·x + Bd·τ            twin: x_free ← Ad·x_free + Bd·τ_tremor[k]
+    s      ← α·s + (1 − α)·τ_exo,   α = exp(−2π·slow_torque_hz·dt)   (slow torque, 0 at reset)
 
 with x = [q, q̇] carried across steps (exact ZOH, ``pipeline.sim.anatomy``). The twin is the same
 episode without the exoskeleton (deviation_free, hand_pos_free in info). An episode ends
@@ -43,7 +44,7 @@ entries describe the step just taken (so the last step of an ended episode is fu
 | hand_pos, hand_pos_free | [N, 3] m | hand centre of mass after the step, torso frame |
 | tremor_mask | [N, 7] bool | tremor axes |
 | group, reference_index, step, episode | [N] int | movement group, recording, step index k, episode counter |
-| reward_terms | {axis, torque, force, smooth, unwanted: [N]} | unweighted terms (``pipeline.sim.reward``) |
+| reward_terms | {axis, torque, force, smooth, unwanted, drift: [N]} | unweighted terms (``pipeline.sim.reward``) |
 
 Every step returns new arrays (some are views of that step's own arrays) that later steps never
 modify, as gymnasium asks. ``reset`` returns the obs and q_ref, reference_index, group,
@@ -87,6 +88,7 @@ from pipeline.sim.observation import (
     CABLE_SCALE,
     POSITION_SCALE,
     RATE_SCALE,
+    SLOW_SCALE,
     ObservationBuffer,
     ObservationConfig,
     joint_features,
@@ -108,6 +110,7 @@ class EnvConfig:
     tremor_axes: str = "EFE"  # case string: axes of JOINTS joined by '-'
     assignment: str = "random"  # random | cyclic | fixed (module docstring)
     max_deviation_deg: float = 360.0  # |q| beyond this (or non-finite) ends the episode as terminated: a guard
+    slow_torque_hz: float = 1.0  # cutoff of the low-passed exoskeleton torque (reward drift, obs slow_torque)
     observation: ObservationConfig = field(default_factory=ObservationConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
 
@@ -115,6 +118,8 @@ class EnvConfig:
         if self.assignment not in ASSIGNMENTS:
             raise ValueError(f"env.assignment must be one of {ASSIGNMENTS}, got {self.assignment!r}")
         axis_mask(self.tremor_axes)
+        if self.slow_torque_hz <= 0:
+            raise ValueError("env.slow_torque_hz must be > 0")
 
 
 @dataclass
@@ -155,7 +160,7 @@ class _Step(NamedTuple):
     q_ref: np.ndarray  # [N, 7] rad
     forces: np.ndarray  # [N, n] N
     joints: np.ndarray  # [2N, 4, 3] m: joint points of the arms, then of the twins
-    terms: np.ndarray  # [N, 5] unweighted reward terms, ``reward.TERMS`` order
+    terms: np.ndarray  # [N, 6] unweighted reward terms, ``reward.TERMS`` order
     step: np.ndarray  # [N] step index k of this step
 
 
@@ -279,8 +284,14 @@ class TremorExoVectorEnv(VectorEnv):
         self._mask_b = np.broadcast_to(self.tremor_mask, (n, N_JOINTS))
         self._episode_info: dict[str, np.ndarray] = {}  # per-episode info entries (reset_envs)
         self._scratch = {"pts": np.zeros((n, 4, 3)),
-                         "meas": np.zeros((n, _N_MEAS)), "row": np.zeros(n, dtype=np.int64)}
+                         "meas": np.zeros((n, _N_MEAS)), "row": np.zeros(n, dtype=np.int64),
+                         "slow_in": np.zeros((n, N_JOINTS)), "drift": np.zeros((n, N_JOINTS))}
         self._c = _StepConstants(n, self.f_max, self.max_tremor_torque, self._cable_zero, self.max_deviation)
+        self._slow = np.zeros((n, N_JOINTS))  # s: τ_exo low-passed at slow_torque_hz (N·m), 0 at reset
+        alpha = np.exp(-2.0 * np.pi * cfg.slow_torque_hz * self.dt)
+        self._c.slow_alpha, self._c.slow_gain = np.full((n, N_JOINTS), alpha), np.full((n, N_JOINTS), 1.0 - alpha)
+        self._compliance_t = np.linalg.inv(self.nominal_anatomy[2]).T  # s @ K⁻ᵀ = (K⁻¹ s) per row
+        self._slow_obs = "slow_torque" in self.obs_buffer.blocks
         self._renderer = None
         self._renderer_shifts = None
 
@@ -356,11 +367,14 @@ class TremorExoVectorEnv(VectorEnv):
         self._f1, self._f2 = self._f1.copy(), self._f2.copy()  # the last step's info["forces"] is _f1: not in place
         self._f1[ids] = 0.0
         self._f2[ids] = 0.0
+        self._slow[ids] = 0.0
         self._episode[ids] += 1
         self._update_episode_info()
 
         ob = self.obs_buffer
         ob.fill(ids, "force", 0.0)
+        if self._slow_obs:
+            ob.fill(ids, "slow_torque", 0.0)
         q_abs = self._q_ref[self._start[ids]]
         geo = self.exo.evaluate(q_abs, self._shifts[ids])
         self._matrix[ids] = geo.matrix
@@ -434,11 +448,16 @@ class TremorExoVectorEnv(VectorEnv):
         matrix, lengths, joints = self._exo_batch.step(q2)
         self._matrix = matrix[:n]
 
-        reward, terms = self.reward_fn.compute(tau_t, tau_exo, self.tremor_mask, f, self._f1, self._f2)
+        s = self._slow  # s ← α·s + (1 − α)·τ_exo; drift d = K⁻¹·s (rad)
+        np.add(np.multiply(s, c.slow_alpha, out=s), np.multiply(tau_exo, c.slow_gain, out=tmp["slow_in"]), out=s)
+        drift = np.matmul(s, self._compliance_t, out=tmp["drift"])
+        reward, terms = self.reward_fn.compute(tau_t, tau_exo, self.tremor_mask, f, self._f1, self._f2, drift)
         self._f2, self._f1 = self._f1, f
 
         ob = self.obs_buffer
         np.divide(f, c.f_max, out=ob.slot("force"))
+        if self._slow_obs:
+            np.divide(drift, SLOW_SCALE, out=ob.slot("slow_torque"))
         if self._sensor:
             noise = self._noise[self._arange, k]
             a = np.add(q_ref[:, :_N_MEAS], x[:, :_N_MEAS], out=tmp["meas"])

@@ -82,3 +82,17 @@ def test_classical_needs_the_sensor_observation_and_names_are_checked(refs):
         make_controller("classical", env)
     with pytest.raises(ValueError, match="unknown controller"):
         make_controller("pid", env)
+
+
+def test_oracle_drift_weight_trades_suppression_for_less_slow_torque(refs):
+    def run(beta):
+        env = make_vector_env(refs, {}, 2, ranges="test", seed=7, case="EFE", assignment="fixed")
+        ctrl = make_controller("oracle", env, drift_weight=beta)
+        obs, _ = env.reset(seed=7)
+        d = []
+        for _ in range(150):
+            obs, r, te, tr, info = env.step(ctrl.act(obs, env))
+            d.append(np.abs(env.obs_buffer.view(obs, "slow_torque")[:, 0]).max(axis=1))
+        return np.mean(d[40:])
+
+    assert run(1.0) < 0.8 * run(0.0)

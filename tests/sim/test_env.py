@@ -35,7 +35,7 @@ def test_episode_follows_the_recording_to_its_end_and_reset_seed_repeats_it(ref_
             tremor.append(info["tremor_torque"])
             steps += 1
             done = term or trunc
-            assert isinstance(r, float) and set(info["reward_terms"]) == {"axis", "torque", "force", "smooth", "unwanted"}
+            assert isinstance(r, float) and set(info["reward_terms"]) == {"axis", "torque", "force", "smooth", "unwanted", "drift"}
         assert trunc and not term and steps == 29 and info["step"] == 28
         runs.append(np.array(tremor))
     np.testing.assert_array_equal(runs[0], runs[1])

@@ -96,3 +96,62 @@ def test_reward_is_the_weighted_sum_of_the_terms_with_the_papers_weights():
 def test_invalid_normalisers_are_rejected():
     with pytest.raises(ValueError):
         RewardConfig(torque_eps=0.0)
+
+
+def _slow(torque_steps, alpha):
+    """First-order low-pass s ← α·s + (1 − α)·τ of a torque sequence [T, 7], as the environment's."""
+    s, out = np.zeros(7), []
+    for tau in torque_steps:
+        s = alpha * s + (1.0 - alpha) * tau
+        out.append(s.copy())
+    return np.array(out)
+
+
+def _drift_terms(tau_x_seq, alpha=np.exp(-2 * np.pi * 1.0 * 0.025)):
+    """r_drift per step for an exoskeleton torque sequence, d = K⁻¹·s with the nominal stiffness."""
+    k_inv = np.linalg.inv(_stiffness())
+    d = _slow(tau_x_seq, alpha) @ k_inv.T
+    n = len(d)
+    z = np.zeros((n, 7))
+    _, t = _reward()(_tremor(1.0, n), tau_x_seq, np.broadcast_to(EFE, (n, 7)), z, z, z, d)
+    return t["drift"]
+
+
+def test_drift_is_zero_without_force_or_without_slow_torque():
+    z = np.zeros((4, 7))
+    _, t = _call(_tremor(2.0, 4), z)  # no drift argument
+    assert np.all(t["drift"] == 0.0)
+    assert np.all(_drift_terms(np.zeros((50, 7))) == 0.0)
+
+
+def test_drift_is_bounded_and_penalises_a_constant_bias_more_than_a_zero_mean_torque():
+    steps = np.arange(200)
+    bias = np.zeros((200, 7))
+    bias[:, 3] = 0.5  # 0.5 N·m constant elbow torque
+    wave = np.zeros((200, 7))
+    wave[:, 3] = 0.5 * np.sin(2 * np.pi * 5.0 * steps * 0.025)  # same peak, 5 Hz, zero mean
+    huge = bias * 100.0
+    t_bias, t_wave, t_huge = (_drift_terms(x) for x in (bias, wave, huge))
+    assert np.all((t_bias > -1.0) & (t_bias <= 0.0)) and np.all((t_huge >= -1.0) & (t_huge <= 0.0))
+    assert t_bias[100:].mean() < 5 * t_wave[100:].mean() < 0.0  # the bias costs far more
+    assert t_bias[-1] == pytest.approx(np.exp(-np.sum((np.linalg.solve(_stiffness(), bias[0]) / np.deg2rad(2.0)) ** 2)) - 1.0, rel=1e-3)
+
+
+def _stiffness():
+    from pipeline.sim.anatomy import K_NOMINAL
+
+    return K_NOMINAL
+
+
+def test_drift_weight_enters_the_reward_and_the_paper_preset_drops_it():
+    rng = np.random.default_rng(1)
+    n = 8
+    args = [rng.normal(size=(n, 7)), rng.normal(size=(n, 7))] + [rng.uniform(0, 20, (n, 7)) for _ in range(3)]
+    d = rng.normal(scale=0.02, size=(n, 7))
+    cfg = RewardConfig(w_drift=2.0)
+    r, t = _reward(cfg)(args[0], args[1], EFE, *args[2:], d)
+    np.testing.assert_allclose(r, sum(getattr(cfg, f"w_{k}") * t[k] for k in TERMS))
+    assert np.all(t["drift"] < 0.0)
+    assert RewardConfig.paper().w_drift == 0.0
+    with pytest.raises(ValueError):
+        RewardConfig(drift_scale_deg=0.0)

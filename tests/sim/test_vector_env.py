@@ -238,3 +238,31 @@ def test_returned_data_is_new_every_step_and_never_modified_later(refs, mode):
                     np.testing.assert_array_equal(live[4][key][term], v)
             else:
                 np.testing.assert_array_equal(live[4][key], value, err_msg=key)
+
+
+def test_slow_torque_block_is_the_low_passed_past_exo_torque(refs):
+    from pipeline.sim.anatomy import K_NOMINAL
+
+    for mode in ("paper", "sensor"):
+        env = _env(refs, n=2, mode=mode)
+        names = env.observation_layout()
+        assert [n for n in names if n.startswith("slow_torque")] == [f"slow_torque[t-1].{j}" for j in
+                                                                       ("SFE", "SAA", "SEIR", "EFE", "FPS", "WFE", "WRUD")]
+        obs, _ = env.reset(seed=0)
+        view = lambda o: env.obs_buffer.view(o, "slow_torque")[:, 0]  # noqa: E731
+        assert np.all(view(obs) == 0.0)  # nothing applied before the first step
+        alpha = np.exp(-2 * np.pi * env.config.slow_torque_hz * env.dt)
+        s = np.zeros((2, 7))
+        rng = np.random.default_rng(0)
+        for k in range(30):
+            obs, _, _, _, info = env.step(rng.uniform(-1, 1, (2, 7)).astype(np.float32))
+            s = alpha * s + (1 - alpha) * info["exo_torque"]  # includes only the steps already taken
+            expected = np.rad2deg(s @ np.linalg.inv(K_NOMINAL).T)
+            np.testing.assert_allclose(view(obs), expected, rtol=1e-4, atol=1e-5)
+            np.testing.assert_allclose(info["reward_terms"]["drift"],
+                                       np.exp(-np.sum((expected / env.config.reward.drift_scale_deg) ** 2, axis=1)) - 1,
+                                       rtol=1e-4)
+    for _ in range(9):  # to the end of the 39-step episodes: autoreset starts the next one relaxed
+        obs, _, _, truncated, info = env.step(np.ones((2, 7), np.float32))
+    assert truncated.all() and np.all(view(obs) == 0.0) and np.all(view(info["final_obs"]) != 0.0)
+    assert "slow_torque" not in make_vector_env(refs, {"env": {"observation": vars(ObservationConfig.paper())}}, 1).obs_buffer.blocks

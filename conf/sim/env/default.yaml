@@ -3,6 +3,7 @@
 tremor_axes: EFE          # default tremor case: axes of [SFE, SAA, SEIR, EFE, FPS, WFE, WRUD] joined by '-'
 assignment: random        # recordings → envs: random (training) | cyclic | fixed (evaluation)
 max_deviation_deg: 360.0  # guard: a deviation beyond this (or non-finite) ends the episode (terminated)
+slow_torque_hz: 1.0       # cutoff of the first-order low-pass of the exoskeleton torque (reward drift, obs slow_torque)
 observation:
   mode: paper             # paper | sensor
   force_history: 3        # samples of delivered cable force
@@ -11,6 +12,7 @@ observation:
   sensor_history: 4       # samples of measured joint angles and rates (sensor mode)
   angle_noise_deg: 0.5    # 1σ IMU joint-angle noise, deg
   rate_noise: 0.02        # 1σ IMU joint-rate noise, rad/s
+  slow_torque: true       # observe the low-passed exoskeleton torque (as K⁻¹·s in deg): the drift term's state
 reward:                   # eq. 12's terms; force/unwanted weights and s_u depart from the paper's
   w_axis: 0.5             # (0.05, 0.5, 2.5 N·m: experiment=paper), see pipeline/sim/reward.py
   w_torque: 0.9
@@ -19,3 +21,5 @@ reward:                   # eq. 12's terms; force/unwanted weights and s_u depar
   w_unwanted: 1.0
   torque_eps: 0.05        # ε of r_torque, fraction of the axis's maximum tremor torque
   unwanted_scale: 0.25    # N·m of torque on non-tremor axes that costs (1 − 1/e) of w_unwanted
+  w_drift: 1.0            # ours: slow (low-passed) exoskeleton torque as static deviation K⁻¹·s (0: experiment=paper)
+  drift_scale_deg: 2.0    # d_0, deg of that deviation that costs (1 − 1/e) of w_drift
