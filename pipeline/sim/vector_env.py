@@ -22,8 +22,10 @@ pose at step k is ``q_ref[k] + q``, joint order ``pipeline.arm.JOINTS``, rad)::
     τ      = τ_tremor[k] + τ_exo                                  (N·m, held over dt)
     x      ← Ad·x + Bd·τ            twin: x_free ← Ad·x_free + Bd·τ_tremor[k]
     s      ← α·s + (1 − α)·τ_exo,   α = exp(−2π·slow_torque_hz·dt)   (slow torque, 0 at reset)
+    d      = K⁻¹·s                                                (rad, the drift it would hold; K nominal)
 
-with x = [q, q̇] carried across steps (exact ZOH, ``pipeline.sim.anatomy``). The twin is the same
+with x = [q, q̇] carried across steps (exact ZOH, ``pipeline.sim.anatomy``). x, s and d come from one
+linear map of [x; s; τ_tremor; τ_exo] (``_phi``), the low-pass being part of the discrete-time system. The twin is the same
 episode without the exoskeleton (deviation_free, hand_pos_free in info). An episode ends
 ``truncated`` at its recording's end; ``terminated`` only if the deviation diverges (non-finite or
 beyond ``max_deviation_deg``).
@@ -156,7 +158,7 @@ class _Step(NamedTuple):
     truncated: np.ndarray  # [N] bool
     tremor_torque: np.ndarray  # [N, 7] N·m
     exo_torque: np.ndarray  # [N, 7] N·m
-    state: np.ndarray  # [N, 14, 2] [q; q̇] after the step, arm (col 0) and twin (col 1)
+    state: np.ndarray  # [N, 28, 2] [q; q̇; s; d] after the step, arm (col 0) and twin (col 1; s = d = 0)
     q_ref: np.ndarray  # [N, 7] rad
     forces: np.ndarray  # [N, n] N
     joints: np.ndarray  # [2N, 4, 3] m: joint points of the arms, then of the twins
@@ -177,6 +179,7 @@ class _StepConstants:
         self.cable_zero, self.cable_scale = full(cable_zero, (n, nc)), full(CABLE_SCALE, (n, nc))  # m
         self.shoulder, self.position_scale = full(SHOULDER_CENTRE, (n, 4, 3)), full(POSITION_SCALE, (n, 4, 3))  # m
         self.angle_scale, self.rate_scale = full(ANGLE_SCALE, (n, _N_MEAS)), full(RATE_SCALE, (n, _N_MEAS))
+        self.slow_scale = full(SLOW_SCALE, (n, N_JOINTS))  # rad
         self.max_deviation = full(max_dev, (n,))  # rad
         self.step = np.ones(n, dtype=np.int64)
 
@@ -265,7 +268,7 @@ class TremorExoVectorEnv(VectorEnv):
 
         self.dynamics = JointDynamics(self.dt, *self.nominal_anatomy, n=n)
         self.dynamics.phi = np.array(self.dynamics.phi)  # writable for n = 1 too (reset re-discretises rows)
-        self._z = np.zeros((n, 21, 2))  # [x; τ] for the controlled arm (col 0) and the twin (col 1)
+        self._z = np.zeros((n, 35, 2))  # [x; s; τ_tremor; τ_exo] of the arm (col 0) and the twin (col 1: τ_exo 0)
         self._tremor_seq = np.zeros((n, max_len, N_JOINTS))
         self._noise = np.zeros((n, max_len, 2 * _N_MEAS))
         self._precision = np.ones((n, nc))
@@ -284,13 +287,17 @@ class TremorExoVectorEnv(VectorEnv):
         self._mask_b = np.broadcast_to(self.tremor_mask, (n, N_JOINTS))
         self._episode_info: dict[str, np.ndarray] = {}  # per-episode info entries (reset_envs)
         self._scratch = {"pts": np.zeros((n, 4, 3)),
-                         "meas": np.zeros((n, _N_MEAS)), "row": np.zeros(n, dtype=np.int64),
-                         "slow_in": np.zeros((n, N_JOINTS)), "drift": np.zeros((n, N_JOINTS))}
+                         "meas": np.zeros((n, _N_MEAS)), "row": np.zeros(n, dtype=np.int64)}
         self._c = _StepConstants(n, self.f_max, self.max_tremor_torque, self._cable_zero, self.max_deviation)
-        self._slow = np.zeros((n, N_JOINTS))  # s: τ_exo low-passed at slow_torque_hz (N·m), 0 at reset
+        # [x; s; d]_new = _phi·[x; s; τ_tremor; τ_exo]: rows 0:14 [Ad | 0 | Bd | Bd] (per episode),
+        # 14:21 the low-pass of τ_exo into s (N·m), 21:28 d = K⁻¹·s_new (rad, nominal K)
         alpha = np.exp(-2.0 * np.pi * cfg.slow_torque_hz * self.dt)
-        self._c.slow_alpha, self._c.slow_gain = np.full((n, N_JOINTS), alpha), np.full((n, N_JOINTS), 1.0 - alpha)
-        self._compliance_t = np.linalg.inv(self.nominal_anatomy[2]).T  # s @ K⁻ᵀ = (K⁻¹ s) per row
+        low_pass = np.zeros((N_JOINTS, 35))
+        low_pass[:, 14:21], low_pass[:, 28:35] = alpha * np.eye(N_JOINTS), (1.0 - alpha) * np.eye(N_JOINTS)
+        self._phi = np.zeros((n, 28, 35))
+        self._phi[:, 14:21] = low_pass
+        self._phi[:, 21:28] = np.linalg.inv(self.nominal_anatomy[2]) @ low_pass
+        self._set_phi(self._arange)
         self._slow_obs = "slow_torque" in self.obs_buffer.blocks
         self._renderer = None
         self._renderer_shifts = None
@@ -361,13 +368,13 @@ class TremorExoVectorEnv(VectorEnv):
             self._noise[i, : n_steps + 1] = noise
             anatomy.append((ep.inertia, ep.damping, ep.stiffness))
         self.dynamics.set(ids, *(np.stack([a[j] for a in anatomy]) for j in range(3)))
+        self._set_phi(ids)
         self._exo_batch.set_shifts(np.concatenate([ids, ids + self.num_envs]), np.concatenate([self._shifts[ids]] * 2))
         self._z[ids] = 0.0
         self._k[ids] = 0
         self._f1, self._f2 = self._f1.copy(), self._f2.copy()  # the last step's info["forces"] is _f1: not in place
         self._f1[ids] = 0.0
         self._f2[ids] = 0.0
-        self._slow[ids] = 0.0
         self._episode[ids] += 1
         self._update_episode_info()
 
@@ -387,6 +394,12 @@ class TremorExoVectorEnv(VectorEnv):
             ob.fill(ids, "tremor", 0.0)
             ob.fill(ids, "cable", (geo.lengths - self._cable_zero) / CABLE_SCALE)
             ob.fill(ids, "joint", joint_features(geo.joints))
+
+    def _set_phi(self, ids: np.ndarray) -> None:
+        """Copy the discretised anatomy [Ad | Bd] of envs ``ids`` into the rows of x of ``_phi``."""
+        phi = self.dynamics.phi[ids]
+        self._phi[ids, :14, :14] = phi[:, :, :14]
+        self._phi[ids, :14, 21:28] = self._phi[ids, :14, 28:35] = phi[:, :, 14:]
 
     # -------------------------------------------------------------------------------- geometry
     def _measure(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -433,10 +446,10 @@ class TremorExoVectorEnv(VectorEnv):
         tau_exo = np.matmul(self._matrix, f[:, :, None])[:, :, 0]
         tau_t = self._tremor_seq[self._arange, k]
         z = self._z
-        np.add(tau_t, tau_exo, out=z[:, 14:, 0])
-        z[:, 14:, 1] = tau_t
-        state = np.matmul(self.dynamics.phi, z)  # [N, 14, 2]: x of the arm (col 0) and of the twin (col 1)
-        z[:, :14] = state
+        z[:, 21:28] = tau_t[:, :, None]  # the arm and its twin
+        z[:, 28:, 0] = tau_exo
+        state = np.matmul(self._phi, z)  # [N, 28, 2]: x, s, d of the arm (col 0) and of the twin (col 1)
+        z[:, :21] = state[:, :21]
         np.add(k, c.step, out=k)
 
         x, x_free = state[:, :N_JOINTS, 0], state[:, :N_JOINTS, 1]
@@ -448,16 +461,14 @@ class TremorExoVectorEnv(VectorEnv):
         matrix, lengths, joints = self._exo_batch.step(q2)
         self._matrix = matrix[:n]
 
-        s = self._slow  # s ← α·s + (1 − α)·τ_exo; drift d = K⁻¹·s (rad)
-        np.add(np.multiply(s, c.slow_alpha, out=s), np.multiply(tau_exo, c.slow_gain, out=tmp["slow_in"]), out=s)
-        drift = np.matmul(s, self._compliance_t, out=tmp["drift"])
+        drift = state[:, 21:, 0]  # d = K⁻¹·s (rad)
         reward, terms = self.reward_fn.compute(tau_t, tau_exo, self.tremor_mask, f, self._f1, self._f2, drift)
         self._f2, self._f1 = self._f1, f
 
         ob = self.obs_buffer
         np.divide(f, c.f_max, out=ob.slot("force"))
         if self._slow_obs:
-            np.divide(drift, SLOW_SCALE, out=ob.slot("slow_torque"))
+            np.divide(drift, c.slow_scale, out=ob.slot("slow_torque"))
         if self._sensor:
             noise = self._noise[self._arange, k]
             a = np.add(q_ref[:, :_N_MEAS], x[:, :_N_MEAS], out=tmp["meas"])
