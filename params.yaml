@@ -25,20 +25,25 @@ reference:
     outlier_deg: 10.0, drift_correction: true}
 sim:
   exo:
-    name: paper
+    name: cuff
     cables:
     - name: elbow_front
       anchor_body: upper_arm
       anchor: [0.085, -0.475, 1.05]
-      attachment_body: forearm
+      attachment_body: forearm_cuff
       attachment: [0.0902, -0.475, 0.5999]
       f_max: 20.0
     - name: elbow_back
       anchor_body: upper_arm
       anchor: [-0.065, -0.475, 1.05]
-      attachment_body: forearm
+      attachment_body: forearm_cuff
       attachment: [-0.0598, -0.475, 0.5999]
-      f_max: 20.0
+      f_max: 40.0
+      via:
+      - body: upper_arm
+        point: [-0.04, -0.475, 0.83]
+      - body: forearm_cuff
+        point: [-0.04, -0.475, 0.81]
     - name: shoulder_front_upper
       anchor_body: torso
       anchor: [0.15, -0.275, 1.2]
@@ -57,9 +62,9 @@ sim:
       attachment_body: upper_arm
       attachment: [0.085, -0.475, 1.0]
       f_max: 40.0
-    - name: shoulder_top
+    - name: shoulder_lateral
       anchor_body: torso
-      anchor: [0.01, -0.475, 1.39]
+      anchor: [0.01, -0.7, 1.38]
       attachment_body: upper_arm
       attachment: [0.01, -0.55, 1.05]
       f_max: 40.0

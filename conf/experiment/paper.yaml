@@ -1,7 +1,9 @@
 # @package _global_
-# The paper's full budget (a GPU or a cluster): all 15 tremor cases, 6e6 steps each, the paper's agent.
+# The paper's full budget (a GPU or a cluster): all 15 tremor cases, 6e6 steps each, the paper's
+# agent, actuator layout and reward weights.
 defaults:
   - override /agent: td7_paper
+  - override /sim/exo: paper
 
 cases: [SFE, SAA, SEIR, EFE, SFE-SAA, SFE-SEIR, SFE-EFE, SAA-SEIR, SAA-EFE, SEIR-EFE,
         SFE-SAA-SEIR, SFE-SAA-EFE, SFE-SEIR-EFE, SAA-SEIR-EFE, SFE-SAA-SEIR-EFE]

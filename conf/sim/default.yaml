@@ -1,5 +1,7 @@
 defaults:
-  - exo: paper
+  # actuator layout (conf/sim/exo/): cuff, ours (the paper's with a guided 40 N extensor and the elbow
+  # cables on a forearm cuff: README "Actuator layouts"); paper, the authors' (experiment=paper)
+  - exo: cuff
   - env: default
   - _self_
 
