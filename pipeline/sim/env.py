@@ -60,7 +60,7 @@ class TremorExoEnv(gym.Env):
         self.render_mode = render_mode
         self.observation_space = self.core.single_observation_space
         self.action_space = self.core.single_action_space
-        self._action = np.zeros((1, self.core.n_cables), dtype=np.float32)
+        self._action = np.zeros((1, self.core.n_cables))  # float64: the core's arithmetic stays in one dtype
         self._episode_src: dict | None = None  # the core's per-episode info that _episode_info was made from
         self._episode_info: dict[str, Any] = {}
         self._mask = np.zeros(N_JOINTS, dtype=bool)

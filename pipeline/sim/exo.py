@@ -151,6 +151,8 @@ class _Work(FrameWork):
         self.norm_b = self.norm[None]
         self.scale = np.empty((7, s, n))
         self.lever_n, self.scale_n = self.lever.transpose(2, 0, 1), self.scale.transpose(2, 0, 1)
+        self.joint_points = self.points[:, exo._joints]  # [N, 4, 3] view
+        self.per_segment = np.empty(self.lever_n.shape) if exo._sum is not None else None  # M before Σ over segments
 
 class CableExo:
     """Cable geometry and the torque matrix of a layout, batched over N poses.
@@ -282,10 +284,10 @@ class CableExo:
         np.multiply(w.segment, w.segment, out=w.square)
         np.sqrt(np.add.reduce(w.square, axis=1, out=w.norm), out=w.norm)
         np.divide(self._neg_sign, w.norm_b, out=w.scale)
-        matrix = np.multiply(w.lever_n, w.scale_n, out=np.empty(w.lever_n.shape))  # C order, as pickles are
         if self._sum is None:
+            matrix = np.multiply(w.lever_n, w.scale_n, out=np.empty(w.lever_n.shape))  # C order, as pickles are
             return matrix, w.norm.T.copy()
-        return matrix @ self._sum, w.norm.T @ self._sum
+        return np.multiply(w.lever_n, w.scale_n, out=w.per_segment) @ self._sum, w.norm.T @ self._sum
 
     def cable_points(self, q: np.ndarray, shifts: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(p1, p2), each [N, n, 3] m in T: anchors and attachments at poses q [N, 7] rad.
@@ -359,4 +361,4 @@ class ExoBatch:
         w.shift_product()
         np.matmul(exo._map_shifted, w.g_shifted, out=w.cols_flat)
         matrix, lengths = exo._torques(w)
-        return matrix, lengths, w.points[:, exo._joints].copy()
+        return matrix, lengths, w.joint_points.copy()

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from pipeline.config import compose
 from pipeline.errors import ConfigError
 from pipeline.sim.anatomy import D_NOMINAL, I_NOMINAL, K_NOMINAL
+from pipeline.sim.exo import ExoLayoutConfig
 from pipeline.sim.physics import PhysicsConfig, load_physics, physics_config
 from pipeline.sim.randomisation import RandomisationConfig, RandomisationRanges, sample_episode_params
 
@@ -25,7 +28,9 @@ TABLE = {  # model-facts §4: training, testing
 
 def test_config_ranges_are_the_paper_table_and_yaml_equals_typed_defaults():
     cfg = physics_config(compose()["sim"])
-    assert cfg == PhysicsConfig()
+    # the default layout is ours (conf/sim/default.yaml); the typed default ExoLayoutConfig() is the paper's
+    assert cfg.exo.name == "cuff" and physics_config(compose(["sim/exo=paper"])["sim"]) == PhysicsConfig()
+    assert dataclasses.replace(cfg, exo=ExoLayoutConfig()) == PhysicsConfig()
     for name, (train, test) in TABLE.items():
         assert getattr(cfg.randomisation.train, name) == train
         assert getattr(cfg.randomisation.test, name) == test
