@@ -77,8 +77,8 @@ class TremorExoEnv(gym.Env):
         info = {
             "tremor_torque": s.tremor_torque[0],
             "exo_torque": s.exo_torque[0],
-            "deviation": state[:N_JOINTS, 0],
-            "deviation_free": state[:N_JOINTS, 1],
+            "deviation": state[0, :N_JOINTS],
+            "deviation_free": state[1, :N_JOINTS],
             "q_ref": s.q_ref[0],
             "forces": s.forces[0],
             "hand_pos": joints[0, 3],

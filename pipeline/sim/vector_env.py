@@ -25,7 +25,7 @@ pose at step k is ``q_ref[k] + q``, joint order ``pipeline.arm.JOINTS``, rad)::
     d      = K⁻¹·s                                                (rad, the drift it would hold; K nominal)
 
 with x = [q, q̇] carried across steps (exact ZOH, ``pipeline.sim.anatomy``). x, s and d come from one
-linear map of [x; s; τ_tremor; τ_exo] (``_phi``), the low-pass being part of the discrete-time system. The twin is the same
+linear map of [x; s; τ_tremor; τ_exo] (``_phi_t``), the low-pass being part of the discrete-time system. The twin is the same
 episode without the exoskeleton (deviation_free, hand_pos_free in info). An episode ends
 ``truncated`` at its recording's end; ``terminated`` only if the deviation diverges (non-finite or
 beyond ``max_deviation_deg``).
@@ -158,7 +158,7 @@ class _Step(NamedTuple):
     truncated: np.ndarray  # [N] bool
     tremor_torque: np.ndarray  # [N, 7] N·m
     exo_torque: np.ndarray  # [N, 7] N·m
-    state: np.ndarray  # [N, 28, 2] [q; q̇; s; d] after the step, arm (col 0) and twin (col 1; s = d = 0)
+    state: np.ndarray  # [N, 2, 28] (q, q̇, s, d) after the step of the arm (row 0) and the twin (row 1; s = d = 0)
     q_ref: np.ndarray  # [N, 7] rad
     forces: np.ndarray  # [N, n] N
     joints: np.ndarray  # [2N, 4, 3] m: joint points of the arms, then of the twins
@@ -268,7 +268,7 @@ class TremorExoVectorEnv(VectorEnv):
 
         self.dynamics = JointDynamics(self.dt, *self.nominal_anatomy, n=n)
         self.dynamics.phi = np.array(self.dynamics.phi)  # writable for n = 1 too (reset re-discretises rows)
-        self._z = np.zeros((n, 35, 2))  # [x; s; τ_tremor; τ_exo] of the arm (col 0) and the twin (col 1: τ_exo 0)
+        self._z = np.zeros((n, 2, 35))  # (x, s, τ_tremor, τ_exo) of the arm (row 0) and the twin (row 1: τ_exo 0)
         self._tremor_seq = np.zeros((n, max_len, N_JOINTS))
         self._noise = np.zeros((n, max_len, 2 * _N_MEAS))
         self._precision = np.ones((n, nc))
@@ -289,14 +289,15 @@ class TremorExoVectorEnv(VectorEnv):
         self._scratch = {"pts": np.zeros((n, 4, 3)),
                          "meas": np.zeros((n, _N_MEAS)), "row": np.zeros(n, dtype=np.int64)}
         self._c = _StepConstants(n, self.f_max, self.max_tremor_torque, self._cable_zero, self.max_deviation)
-        # [x; s; d]_new = _phi·[x; s; τ_tremor; τ_exo]: rows 0:14 [Ad | 0 | Bd | Bd] (per episode),
-        # 14:21 the low-pass of τ_exo into s (N·m), 21:28 d = K⁻¹·s_new (rad, nominal K)
+        # [x; s; d]_new = Φ·[x; s; τ_tremor; τ_exo]: rows 0:14 [Ad | 0 | Bd | Bd] (per episode), 14:21
+        # the low-pass of τ_exo into s (N·m), 21:28 d = K⁻¹·s_new (rad, nominal K). Stored as Φᵀ
+        # [N, 35, 28] for row vectors: the arm's and the twin's states are contiguous rows of z.
         alpha = np.exp(-2.0 * np.pi * cfg.slow_torque_hz * self.dt)
         low_pass = np.zeros((N_JOINTS, 35))
         low_pass[:, 14:21], low_pass[:, 28:35] = alpha * np.eye(N_JOINTS), (1.0 - alpha) * np.eye(N_JOINTS)
-        self._phi = np.zeros((n, 28, 35))
-        self._phi[:, 14:21] = low_pass
-        self._phi[:, 21:28] = np.linalg.inv(self.nominal_anatomy[2]) @ low_pass
+        self._phi_t = np.zeros((n, 35, 28))
+        self._phi_t[:, :, 14:21] = low_pass.T
+        self._phi_t[:, :, 21:28] = (np.linalg.inv(self.nominal_anatomy[2]) @ low_pass).T
         self._set_phi(self._arange)
         self._slow_obs = "slow_torque" in self.obs_buffer.blocks
         self._renderer = None
@@ -396,16 +397,16 @@ class TremorExoVectorEnv(VectorEnv):
             ob.fill(ids, "joint", joint_features(geo.joints))
 
     def _set_phi(self, ids: np.ndarray) -> None:
-        """Copy the discretised anatomy [Ad | Bd] of envs ``ids`` into the rows of x of ``_phi``."""
-        phi = self.dynamics.phi[ids]
-        self._phi[ids, :14, :14] = phi[:, :, :14]
-        self._phi[ids, :14, 21:28] = self._phi[ids, :14, 28:35] = phi[:, :, 14:]
+        """Copy the discretised anatomy [Ad | Bd] of envs ``ids`` into the columns of x of ``_phi_t``."""
+        phi_t = self.dynamics.phi[ids].transpose(0, 2, 1)  # [n, 21, 14]
+        self._phi_t[ids, :14, :14] = phi_t[:, :14]
+        self._phi_t[ids, 21:28, :14] = self._phi_t[ids, 28:35, :14] = phi_t[:, 14:]
 
     # -------------------------------------------------------------------------------- geometry
     def _measure(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """IMU-like measured angles and rates [n, 5] (normalised) of envs ``ids`` at their step."""
         row = self._start[ids] + self._k[ids]
-        x = self._z[ids, :14, 0]
+        x = self._z[ids, 0, :14]
         noise = self._noise[ids, self._k[ids]]
         ang = self._q_ref[row, :_N_MEAS] + x[:, :_N_MEAS] + noise[:, :_N_MEAS]
         rate = self._qd_ref[row, :_N_MEAS] + x[:, N_JOINTS : N_JOINTS + _N_MEAS] + noise[:, _N_MEAS:]
@@ -446,13 +447,13 @@ class TremorExoVectorEnv(VectorEnv):
         tau_exo = np.matmul(self._matrix, f[:, :, None])[:, :, 0]
         tau_t = self._tremor_seq[self._arange, k]
         z = self._z
-        z[:, 21:28] = tau_t[:, :, None]  # the arm and its twin
-        z[:, 28:, 0] = tau_exo
-        state = np.matmul(self._phi, z)  # [N, 28, 2]: x, s, d of the arm (col 0) and of the twin (col 1)
-        z[:, :21] = state[:, :21]
+        z[:, :, 21:28] = tau_t[:, None]  # the arm and its twin
+        z[:, 0, 28:] = tau_exo
+        state = np.matmul(z, self._phi_t)  # [N, 2, 28]: x, s, d of the arm (row 0) and of the twin (row 1)
+        z[:, :, :21] = state[:, :, :21]
         np.add(k, c.step, out=k)
 
-        x, x_free = state[:, :N_JOINTS, 0], state[:, :N_JOINTS, 1]
+        x, x_free = state[:, 0, :N_JOINTS], state[:, 1, :N_JOINTS]
         row = np.add(self._start, k, out=tmp["row"])
         q_ref = self._q_ref.take(row, axis=0)
         q2 = self._q2  # poses of the arm [:N] and of its twin [N:], one kinematics call for both
@@ -461,7 +462,7 @@ class TremorExoVectorEnv(VectorEnv):
         matrix, lengths, joints = self._exo_batch.step(q2)
         self._matrix = matrix[:n]
 
-        drift = state[:, 21:, 0]  # d = K⁻¹·s (rad)
+        drift = state[:, 0, 21:]  # d = K⁻¹·s (rad)
         reward, terms = self.reward_fn.compute(tau_t, tau_exo, self.tremor_mask, f, self._f1, self._f2, drift)
         self._f2, self._f1 = self._f1, f
 
@@ -473,7 +474,7 @@ class TremorExoVectorEnv(VectorEnv):
             noise = self._noise[self._arange, k]
             a = np.add(q_ref[:, :_N_MEAS], x[:, :_N_MEAS], out=tmp["meas"])
             np.divide(np.add(a, noise[:, :_N_MEAS], out=a), c.angle_scale, out=ob.slot("angle"))
-            v = np.add(self._qd_ref[row, :_N_MEAS], state[:, N_JOINTS : N_JOINTS + _N_MEAS, 0], out=a)
+            v = np.add(self._qd_ref[row, :_N_MEAS], state[:, 0, N_JOINTS : N_JOINTS + _N_MEAS], out=a)
             np.divide(np.add(v, noise[:, _N_MEAS:], out=v), c.rate_scale, out=ob.slot("rate"))
         else:
             np.divide(tau_t, c.max_tremor, out=ob.slot("tremor"))
@@ -495,8 +496,8 @@ class TremorExoVectorEnv(VectorEnv):
         return {
             "tremor_torque": s.tremor_torque,
             "exo_torque": s.exo_torque,
-            "deviation": s.state[:, :N_JOINTS, 0],
-            "deviation_free": s.state[:, :N_JOINTS, 1],
+            "deviation": s.state[:, 0, :N_JOINTS],
+            "deviation_free": s.state[:, 1, :N_JOINTS],
             "q_ref": s.q_ref,
             "forces": s.forces,
             "hand_pos": s.joints[:n, 3],
@@ -518,8 +519,8 @@ class TremorExoVectorEnv(VectorEnv):
             "tremor_torque": self._tremor_seq[self._arange, self._k].copy(),  # N·m, the step about to be taken
             "torque_matrix": self._matrix.copy(),  # [N, 7, n] N·m/N at the current pose, true shifts
             "precision": self._precision.copy(),
-            "deviation": self._z[:, :N_JOINTS, 0].copy(),
-            "velocity": self._z[:, N_JOINTS:14, 0].copy(),
+            "deviation": self._z[:, 0, :N_JOINTS].copy(),
+            "velocity": self._z[:, 0, N_JOINTS:14].copy(),
             "q_ref": self._q_ref[self._start + self._k],
         }
 
@@ -536,7 +537,7 @@ class TremorExoVectorEnv(VectorEnv):
                 self._renderer.close()  # a new episode moved the attachments: rebuild the scene
             self._renderer = ArmScene(self.exo, self.parts.physics.body, self._shifts[0])
             self._renderer_shifts = self._shifts[0].copy()
-        q_abs = self._q_ref[self._start[0] + self._k[0]] + self._z[0, :N_JOINTS, 0]
+        q_abs = self._q_ref[self._start[0] + self._k[0]] + self._z[0, 0, :N_JOINTS]
         return (self._renderer.render(q_abs, self._f1[0]),)
 
     def close_extras(self, **kwargs) -> None:
