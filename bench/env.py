@@ -119,7 +119,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=64)
     parser.add_argument("--steps", type=int, default=400, help="batched steps timed")
-    parser.add_argument("--single-steps", type=int, default=4000)
+    parser.add_argument("--single-steps", type=int, default=20000)
     parser.add_argument("--seeds", type=int, default=2, help="episodes per recording for suppression")
     parser.add_argument("--layouts", nargs="+", default=None, help="conf/sim/exo layouts for suppression")
     args = parser.parse_args()
