@@ -131,12 +131,11 @@ class OracleController:
     def _drift_rows(self, obs: np.ndarray, env: Any, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         from pipeline.sim.observation import SLOW_SCALE
 
-        stiff = env.nominal_anatomy[2]
-        alpha = np.exp(-2.0 * np.pi * env.config.slow_torque_hz * env.dt)
+        alpha = env.slow_alpha
         d_prev = env.obs_buffer.view(obs, "slow_torque")[:, 0].astype(float) * SLOW_SCALE  # rad
-        w = np.full(stiff.shape[0], np.sqrt(self.drift_weight) / SLOW_SCALE)  # [7] per rad
+        w = np.full(env.compliance.shape[0], np.sqrt(self.drift_weight) / SLOW_SCALE)  # [7] per rad
         # d_new = α·d_prev + (1 − α)·K⁻¹·M·F; rows w·d_new, target 0
-        e_mat = w[:, None] * ((1.0 - alpha) * (np.linalg.inv(stiff) @ m))
+        e_mat = w[:, None] * ((1.0 - alpha) * (env.compliance @ m))
         return e_mat, -w * alpha * d_prev
 
     def act(self, obs: np.ndarray, env: Any) -> np.ndarray:

@@ -261,15 +261,20 @@ class CableExo:
         """The workspace with W = w.cols [X, 4, N] computed (class docstring; points homogeneous)."""
         q = np.asarray(q, dtype=float).reshape(-1, 7)
         w = self._workspace(q.shape[0])
-        w.compute(q)
-        if shifts is None:
-            np.matmul(self._map, w.g_plain, out=w.cols_flat)
-        else:
+        if shifts is not None:
             sh = np.asarray(shifts, dtype=float)
             w.shift_t[self._shift_index] = sh.reshape(-1, 1) if sh.ndim == 2 else sh.reshape(len(q), -1).T
+        self._fill_columns(w, q, shifted=shifts is not None)
+        return w
+
+    def _fill_columns(self, w: _Work, q: np.ndarray, shifted: bool) -> None:
+        """W = w.cols at poses q [N, 7] rad, with the shifts already in ``w.shift_t`` when ``shifted``."""
+        w.compute(q)
+        if shifted:
             w.shift_product()
             np.matmul(self._map_shifted, w.g_shifted, out=w.cols_flat)
-        return w
+        else:
+            np.matmul(self._map, w.g_plain, out=w.cols_flat)
 
     def _geometry(self, q: np.ndarray, shifts: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, _Work]:
         """(M [N, 7, n], path lengths [N, n] m, the workspace with W)."""
@@ -314,7 +319,7 @@ class CableExo:
         matrix, lengths, w = self._geometry(q, shifts)
         n = self.n_cables
         ends = w.points[:, : 2 * n].copy()  # [N, 2n, 3]
-        return ExoGeometry(matrix, ends[:, :n], ends[:, n:], w.points[:, self._joints].copy(), lengths)
+        return ExoGeometry(matrix, ends[:, :n], ends[:, n:], w.joint_points.copy(), lengths)
 
     def batch(self, n: int) -> "ExoBatch":
         """N arms of this layout whose attachment shifts are set once per episode (``ExoBatch``)."""
@@ -322,7 +327,7 @@ class CableExo:
 
     def joint_positions(self, q: np.ndarray) -> np.ndarray:
         """[N, 4, 3] m in T: shoulder, elbow, wrist centres and the hand's centre of mass."""
-        return self._columns(q, None).points[:, self._joints].copy()
+        return self._columns(q, None).joint_points.copy()
 
 
 class ExoBatch:
@@ -357,8 +362,6 @@ class ExoBatch:
     def step(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(M [N, 7, n], path lengths [N, n] m, joint points [N, 4, 3] m) at poses q [N, 7] rad."""
         w, exo = self._work, self.exo
-        w.compute(q)
-        w.shift_product()
-        np.matmul(exo._map_shifted, w.g_shifted, out=w.cols_flat)
+        exo._fill_columns(w, q, shifted=True)
         matrix, lengths = exo._torques(w)
         return matrix, lengths, w.joint_points.copy()

@@ -59,7 +59,8 @@ every controller the same recordings, parameters and tremor realisations (paired
 
 Public, non-privileged attributes controllers may read: ``num_envs``, ``dt`` (s), ``f_max`` [n] N,
 ``n_cables``, ``tremor_mask`` [7] bool, ``case``, ``episode_step`` [N], ``exo`` (the nominal cable
-geometry), ``nominal_anatomy`` (I, D, K), ``max_tremor_torque`` [7] N·m, ``obs_buffer`` (``view(obs,
+geometry), ``nominal_anatomy`` (I, D, K), ``compliance`` (K⁻¹ of it), ``slow_alpha`` (the slow torque's
+low-pass factor α), ``max_tremor_torque`` [7] N·m, ``obs_buffer`` (``view(obs,
 block)``), ``observation_layout()``, ``config`` (EnvConfig). ``forces(actions)`` maps actions to N.
 
 ``privileged()`` hands a controller what it may not observe (the oracle uses it): the tremor
@@ -292,12 +293,13 @@ class TremorExoVectorEnv(VectorEnv):
         # [x; s; d]_new = Φ·[x; s; τ_tremor; τ_exo]: rows 0:14 [Ad | 0 | Bd | Bd] (per episode), 14:21
         # the low-pass of τ_exo into s (N·m), 21:28 d = K⁻¹·s_new (rad, nominal K). Stored as Φᵀ
         # [N, 35, 28] for row vectors: the arm's and the twin's states are contiguous rows of z.
-        alpha = np.exp(-2.0 * np.pi * cfg.slow_torque_hz * self.dt)
+        self.slow_alpha = alpha = float(np.exp(-2.0 * np.pi * cfg.slow_torque_hz * self.dt))
+        self.compliance = np.linalg.inv(self.nominal_anatomy[2])  # K⁻¹, rad/(N·m)
         low_pass = np.zeros((N_JOINTS, 35))
         low_pass[:, 14:21], low_pass[:, 28:35] = alpha * np.eye(N_JOINTS), (1.0 - alpha) * np.eye(N_JOINTS)
         self._phi_t = np.zeros((n, 35, 28))
         self._phi_t[:, :, 14:21] = low_pass.T
-        self._phi_t[:, :, 21:28] = (np.linalg.inv(self.nominal_anatomy[2]) @ low_pass).T
+        self._phi_t[:, :, 21:28] = (self.compliance @ low_pass).T
         self._set_phi(self._arange)
         self._slow_obs = "slow_torque" in self.obs_buffer.blocks
         self._renderer = None
