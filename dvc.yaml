@@ -67,8 +67,8 @@ stages:
         - pipeline/imu/joint_angles.py
         - pipeline/imu/reference.py
         - pipeline/sim/anatomy.py
+        - pipeline/sim/kinematics.py    # sim.body: the model's mass
         - pipeline/tremor
-        - pipeline/stages/reference.py
         - pipeline/stages/tremor.py
       params:
         - reference
@@ -143,11 +143,46 @@ stages:
             title: evaluate@${item}, one test episode (TD7 first seed)
             cache: false
 
+  # The tremor-case study (experiment=study, docs/study.md): every case of study.cases × train.seeds,
+  # one instance per observation mode, trained batched in study.workers processes, then evaluated.
+  study:
+    foreach: ${study.observations}
+    do:
+      cmd: python -m pipeline.stages.study ${item}
+      deps:
+        - processed/reference
+        - processed/tremor
+        - pipeline/arm.py
+        - pipeline/sim
+        - pipeline/agent
+        - pipeline/train
+        - pipeline/evaluate
+        - pipeline/study
+        - pipeline/stages/train.py
+        - pipeline/stages/study.py
+      params:
+        - data
+        - sim
+        - agent
+        - train
+        - evaluate
+        - study
+      outs:
+        - models/study/${item}
+        - evaluation/study/${item}
+        - plots/study/${item}
+        - dvclive/study/${item}:
+            cache: false
+      metrics:
+        - metrics/study/${item}:    # <case>.json: the headline of each case (docs/metrics.md)
+            cache: false
+
   report:
     cmd: python -m pipeline.stages.report
     deps:
       - evaluation
       - plots
+      - dvclive                     # the training curves (pipeline/evaluate/curves.py)
       - conf                        # the header's comparison with experiment=paper
       - pipeline/config.py
       - pipeline/evaluate

@@ -174,6 +174,7 @@ train:
   reference_dir: processed/reference
   ranges: train
   assignment: cyclic
+  generic_baseline: false
 evaluate:
   episodes_per_recording: 2
   controllers: [td7, none, oracle, classical]
@@ -188,4 +189,10 @@ evaluate:
   gif_width: 640
   gif_height: 480
   gif_fps: 20
+study:
+  observations: []
+  cases: [SFE, SAA, SEIR, EFE, SFE-SAA, SFE-SEIR, SFE-EFE, SAA-SEIR, SAA-EFE, SEIR-EFE, SFE-SAA-SEIR,
+    SFE-SAA-EFE, SFE-SEIR-EFE, SAA-SEIR-EFE, SFE-SAA-SEIR-EFE]
+  workers: 2
+  animate: false
 cases: [EFE]

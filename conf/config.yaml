@@ -10,6 +10,7 @@ defaults:
   - agent: td7_budget
   - train: default
   - evaluate: default
+  - study: default
   - _self_
   - experiment: null
 

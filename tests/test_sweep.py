@@ -18,7 +18,9 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 
+from pipeline.config import compose
 from pipeline.sim.references import make_reference_parquet
 from pipeline.sweep import case_score, job_params
 
@@ -38,10 +40,13 @@ def _env(**extra: str) -> dict[str, str]:
     return {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "HYDRA_FULL_ERROR": "1", **extra}
 
 
-def sweep(project: Path, out: Path, *overrides: str, env: dict[str, str] | None = None) -> str:
-    """Run a two-seed tiny sweep from ``project`` into ``out``; returns its combined output."""
-    cmd = [sys.executable, "-m", "pipeline.sweep", "-m", "experiment=tiny", "cases=[EFE]", "train.seeds=[0],[1]",
-           f"hydra.sweep.dir={out}", *overrides]
+TWO_SEEDS = ("cases=[EFE]", "train.seeds=[0],[1]")
+
+
+def sweep(project: Path, out: Path, *overrides: str, env: dict[str, str] | None = None,
+          jobs: tuple[str, ...] = TWO_SEEDS) -> str:
+    """Run a tiny sweep (default: two seeds as two jobs) from ``project`` into ``out``; returns its output."""
+    cmd = [sys.executable, "-m", "pipeline.sweep", "-m", "experiment=tiny", *jobs, f"hydra.sweep.dir={out}", *overrides]
     proc = subprocess.run(["nice", *cmd], cwd=project, env=env or _env(), capture_output=True, text=True,
                           timeout=SWEEP_TIMEOUT_S)
     output = proc.stdout + proc.stderr
@@ -141,6 +146,31 @@ def test_ray_sweep_on_a_local_ray_instance(project, tmp_path, ray_head):
     output = sweep(project, out, "hydra/launcher=ray", f"hydra.launcher.ray.init.address={address}", env=env)
     assert "Ray Launcher is launching 2 jobs" in output and "Connecting to existing Ray cluster" in output
     assert_two_jobs(project, out)
+
+
+@pytest.mark.slow
+def test_study_on_a_local_ray_instance_one_job_per_case_and_mode_collected_into_the_report(project, tmp_path, ray_head):
+    """The study beyond one machine: one Ray job per case (its seed batch) and observation mode, the
+    jobs' evaluations collected into the report's study section."""
+    address, env = ray_head
+    out = tmp_path / "ray_study"
+    output = sweep(project, out, "hydra/launcher=ray", f"hydra.launcher.ray.init.address={address}", env=env,
+                   jobs=("cases=[SFE],[EFE]", "sim.env.observation.mode=paper,sensor", "train.seeds=[0,1]"))
+    assert "Ray Launcher is launching 4 jobs" in output
+    report_params = tmp_path / "params.yaml"
+    report_params.write_text(yaml.safe_dump(compose(["experiment=tiny", "cases=[]"])))
+    root = tmp_path / "report_root"
+    root.mkdir()
+    proc = subprocess.run([sys.executable, "-m", "pipeline.stages.report", "--params", str(report_params),
+                           "--root", str(root), "--study-sweep", str(out)], env=env, capture_output=True, text=True,
+                          timeout=SWEEP_TIMEOUT_S)
+    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
+    text = (root / "reports" / "report.md").read_text()
+    for case in ("SFE", "EFE"):
+        for obs in ("paper", "sensor"):
+            assert f"| {case} | TD7, {obs} observation |" in text
+            assert f"| {case} | {obs} |" in text  # the figures-to-reach row
+    assert (root / "reports" / "study_suppression.png").is_file()
 
 
 def test_slurm_launcher_config_composes_into_a_valid_sbatch_script(tmp_path):

@@ -14,3 +14,4 @@ subjects: [virtual_01]  # empty: data.subjects (virtual_02, the tremor subject, 
 reference_dir: processed/reference
 ranges: train
 assignment: cyclic    # every seed's env i plays the same recordings: the seeds' update bursts coincide
+generic_baseline: false  # also train the seeds on the generic tremor ranges (models/<case>/generic/; experiment=patient)

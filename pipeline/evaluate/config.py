@@ -6,14 +6,17 @@ import dataclasses
 
 from pipeline.errors import ConfigError
 
-#: Controller names the evaluation knows: the trained policy and the baselines of pipeline.sim.baselines.
-KNOWN_CONTROLLERS = ("td7", "none", "oracle", "classical")
+#: Controller names the evaluation knows: the trained policy and the baselines of pipeline.sim.baselines,
+#: and td7_generic: the policy trained on the generic tremor ranges beside a patient-trained one
+#: (train.generic_baseline; experiment=patient).
+DEFAULT_CONTROLLERS = ("td7", "none", "oracle", "classical")
+KNOWN_CONTROLLERS = (*DEFAULT_CONTROLLERS, "td7_generic")
 
 
 @dataclasses.dataclass
 class EvaluateConfig:
     episodes_per_recording: int = 2  # episodes per reference recording (paper: 100)
-    controllers: list[str] = dataclasses.field(default_factory=lambda: list(KNOWN_CONTROLLERS))
+    controllers: list[str] = dataclasses.field(default_factory=lambda: list(DEFAULT_CONTROLLERS))
     seed: int = 10_000  # evaluation seeds: seed + episode; disjoint from training seeds
     ranges: str = "test"  # randomisation ranges (docs/model.md §4): out of the training distribution
     tremor_band_hz: list[float] = dataclasses.field(default_factory=lambda: [3.0, 13.0])

@@ -22,11 +22,14 @@ class ModelError(PipelineError):
     """A trained model that is missing, unreadable or does not fit the environment."""
 
 
-def model_path(models_dir: str | Path, case: str, seed: int) -> Path:
-    """``models/<case>/seed_<seed>/controller.pt``; ModelError naming it if that seed was not trained."""
-    path = Path(models_dir) / case / f"seed_{seed}" / CONTROLLER_FILE
+def model_path(models_dir: str | Path, case: str, seed: int, variant: str = "") -> Path:
+    """``models/<case>/[<variant>/]seed_<seed>/controller.pt``; ModelError naming it if that seed was
+    not trained. ``variant``: ``generic`` for the controller trained on the generic tremor ranges
+    beside a patient-trained one (``train.generic_baseline``)."""
+    path = Path(models_dir) / case / variant / f"seed_{seed}" / CONTROLLER_FILE
     if not path.exists():
-        raise ModelError(path, f"no trained controller for case {case!r}, training seed {seed} (was train@{case} "
+        what = "" if not variant else f" (the {variant}-trained controller: train.generic_baseline)"
+        raise ModelError(path, f"no trained controller for case {case!r}, training seed {seed}{what} (was train@{case} "
                                f"run with this seed in train.seeds?)")
     return path
 

@@ -31,20 +31,23 @@ class _Actor(nn.Module):
 
 
 def write_dummy_model(models_dir: str | Path, case: str, obs_dim: int, f_max: np.ndarray, seed: int = 0,
-                      obs_mode: str = "paper", zs_dim: int = 8) -> Path:
-    """``models_dir/case/seed_<seed>/controller.pt`` (+ config.yaml), random weights drawn from
-    ``seed``; returns that directory."""
+                      obs_mode: str = "paper", zs_dim: int = 8, variant: str = "") -> Path:
+    """``models_dir/case/[variant/]seed_<seed>/controller.pt`` (+ config.yaml), random weights drawn
+    from ``seed`` and ``variant`` (``generic``: the generic-trained baseline's directory); returns
+    that directory."""
+    import zlib
+
     import yaml
 
     from pipeline.io import atomic_dir
 
-    generator = torch.Generator().manual_seed(seed)
+    generator = torch.Generator().manual_seed(seed + zlib.crc32(variant.encode()))
     f_max = np.asarray(f_max, dtype=np.float64)
     controller = Controller(_Encoder(obs_dim, zs_dim), _Actor(obs_dim, zs_dim, f_max.size), f_max)
     with torch.no_grad():
         for p in controller.parameters():
             p.copy_(torch.empty_like(p).uniform_(-0.5, 0.5, generator=generator))
-    out = Path(models_dir) / case / f"seed_{seed}"
+    out = Path(models_dir) / case / variant / f"seed_{seed}"
     with atomic_dir(out) as tmp:
         save(controller, obs_dim, tmp / CONTROLLER_FILE, {"case": case, "obs_mode": obs_mode, "dummy": True,
                                                           "seed": seed})

@@ -157,8 +157,8 @@ def stat_metrics(case: str) -> list[str]:
 
 #: Metrics compared by the probability of improvement of TD7 over a baseline.
 IMPROVEMENT_METRICS = ("power_reduction_pct", "voluntary_deviation_deg")
-#: The baselines TD7 is compared with.
-IMPROVEMENT_BASELINES = ("classical", "none")
+#: The baselines TD7 is compared with (td7_generic: TD7 trained on the generic tremor ranges, where evaluated).
+IMPROVEMENT_BASELINES = ("classical", "none", "td7_generic")
 
 
 def seed_statistics(rows: pd.DataFrame, case: str, reps: int, seed: int) -> dict[str, object]:
@@ -167,7 +167,8 @@ def seed_statistics(rows: pd.DataFrame, case: str, reps: int, seed: int) -> dict
     Strata are the reference recordings; a run is one (training seed, episode) pair of a trained
     controller, one episode of a baseline. Returns ``iqm`` (controller → metric → IQM and CI),
     ``improvement`` (``td7_over_<baseline>`` → metric → probability of improvement and CI; lower is
-    better for the voluntary deviation) and ``seed_medians`` (metric → training seed → median, TD7).
+    better for the voluntary deviation) and ``seed_medians`` (metric → training seed → median, TD7;
+    ``seed_medians_td7_generic`` the same for the generic-trained baseline where evaluated).
     The bootstrap generator of each figure is drawn from ``seed`` and the figure's position.
     """
     from pipeline.evaluate import stats as S
@@ -198,10 +199,13 @@ def seed_statistics(rows: pd.DataFrame, case: str, reps: int, seed: int) -> dict
                 block[col] = S.probability_of_improvement(strata(groups["td7"], col, sign), strata(groups[baseline], col, sign),
                                                           reps, S.rng_for(seed, 100 + b, m))
             improvement[f"td7_over_{baseline}"] = block
-    seed_medians = {}
-    if "td7" in groups:
-        td7 = groups["td7"]
-        seeds = td7["train_seed"].to_numpy(float)
-        seed_medians = {col: S.seed_medians(td7[col].to_numpy(float), seeds) for col in metrics if col in td7}
-    return {"strata": "recording", "bootstrap_reps": int(reps), "confidence": S.CONFIDENCE,
-            "iqm": iqm, "improvement": improvement, "seed_medians": seed_medians}
+    def medians(group: pd.DataFrame) -> dict[str, object]:
+        seeds = group["train_seed"].to_numpy(float)
+        return {col: S.seed_medians(group[col].to_numpy(float), seeds) for col in metrics if col in group}
+
+    seed_medians = medians(groups["td7"]) if "td7" in groups else {}
+    out = {"strata": "recording", "bootstrap_reps": int(reps), "confidence": S.CONFIDENCE,
+           "iqm": iqm, "improvement": improvement, "seed_medians": seed_medians}
+    if "td7_generic" in groups:  # the generic-trained baseline's seeds too
+        out["seed_medians_td7_generic"] = medians(groups["td7_generic"])
+    return out

@@ -1,7 +1,11 @@
 """Evaluate one tremor case: every configured controller on the paired test episodes, then metrics.
 
 The trained controller is evaluated once per training seed (``models/<case>/seed_<s>/``, the seeds
-of ``train.seeds``); every seed and every baseline meets the same episodes. ``evaluate_case(case,
+of ``train.seeds``); every seed and every baseline meets the same episodes. ``td7_generic`` is the
+controller trained on the generic tremor ranges beside a patient-trained one
+(``models/<case>/generic/seed_<s>/``, ``train.generic_baseline``), evaluated the same way. The case
+``auto`` (the patient's identified tremor axes, ``sim.tremor``) is resolved once to its axes
+(``Evaluation.axes``); outputs stay named by the case, and the summary names both. ``evaluate_case(case,
 params, ...)`` returns an ``Evaluation`` (per-episode metric rows, summary with the statistics
 across seeds × episodes, one episode's per-step series, optional animation frames);
 ``write_outputs`` writes it:
@@ -45,7 +49,7 @@ MOVEMENT_FOR_AXIS = {"SFE": "shoulder_flexion", "SAA": "shoulder_abduction", "SE
 
 @dataclasses.dataclass
 class Evaluation:
-    case: str
+    case: str  # the stage's case: tremor axes joined by '-', or auto
     config: EvaluateConfig
     recordings: list[str]
     rows: pd.DataFrame
@@ -55,22 +59,28 @@ class Evaluation:
     train_seeds: list[int] = dataclasses.field(default_factory=list)  # the trained controller's seeds
     statistics: dict[str, Any] = dataclasses.field(default_factory=dict)  # episode.seed_statistics
     training_steps_per_s: float | None = None  # the training stage's last logged figure, if found
+    axes: str = ""  # the tremor axes simulated, joined by '-' (case auto: the patient's); empty: case
+    tremor: dict[str, Any] = dataclasses.field(default_factory=dict)  # the test episodes' tremor source
+
+    def __post_init__(self) -> None:
+        self.axes = self.axes or self.case
 
     def metrics_json(self) -> dict[str, Any]:
         """Everything the evaluation measured (``evaluation/<case>/summary.json``)."""
-        return {"case": self.case, "ranges": self.config.ranges, "episodes_per_recording": self.config.episodes_per_recording,
-                "seed": self.config.seed, "tremor_band_hz": list(self.config.tremor_band_hz),
+        return {"case": self.case, "axes": self.axes, "tremor": self.tremor, "ranges": self.config.ranges,
+                "episodes_per_recording": self.config.episodes_per_recording, "seed": self.config.seed, "tremor_band_hz": list(self.config.tremor_band_hz),
                 "train_seeds": self.train_seeds, "recordings": self.recordings,
                 "training_steps_per_s": self.training_steps_per_s, "headline": self.compact_metrics(),
                 "statistics": self.statistics, "controllers": self.summary}
 
     def compact_metrics(self) -> dict[str, Any]:
         """The DVC metrics (``metrics/<case>.json``), short names so ``dvc metrics show`` and
-        ``dvc exp show`` fit a terminal: per controller (td7, oracle, classical) ``red`` = IQM of the
-        tremor-band power removed (%, mean over the case's tremor axes) and ``dev`` = IQM of the
-        voluntary deviation (deg, worst joint); ``td7.sps`` = training environment steps/s."""
+        ``dvc exp show`` fit a terminal: per controller (td7, td7_generic where evaluated, oracle,
+        classical) ``red`` = IQM of the tremor-band power removed (%, mean over the case's tremor
+        axes) and ``dev`` = IQM of the voluntary deviation (deg, worst joint); ``td7.sps`` = training
+        environment steps/s."""
         out: dict[str, Any] = {}
-        for ctrl in ("td7", "oracle", "classical"):
+        for ctrl in ("td7", "td7_generic", "oracle", "classical"):
             st = self.statistics.get("iqm", {}).get(ctrl)
             if not st:
                 continue
@@ -95,12 +105,12 @@ def training_seeds(params: dict[str, Any], source: str | Path = "params.yaml") -
     return seeds
 
 
-def training_speed(root: Path, case: str) -> float | None:
-    """The training stage's last logged environment steps/s for ``case`` (``dvclive/<case>.json``,
+def training_speed(root: Path, case: str, group: str = "") -> float | None:
+    """The training stage's last logged environment steps/s for ``case`` (``dvclive/[<group>/]<case>.json``,
     key ``train.steps_per_s``, the median over seeds); None if it is not there."""
     import json
 
-    path = root / "dvclive" / f"{case}.json"
+    path = root / "dvclive" / group / f"{case}.json"
     try:
         value = json.loads(path.read_text())["train"]["steps_per_s"]
     except (OSError, ValueError, KeyError, TypeError):
@@ -132,17 +142,26 @@ def sim_for(controller: str, sim: Any) -> Any:
     return dataclasses.replace(parts, env=env)
 
 
+#: The trained controllers and the directory of their models below ``models/<case>/``: the
+#: generic-trained one's is named after its training tremor source (``pipeline.train.run.Member``).
+TRAINED_CONTROLLERS = {"td7": "", "td7_generic": "generic"}
+
+
 def build_controller(name: str, env: Any, case: str, models_dir: Path, train_seed: int | None = None) -> Any:
-    """A baseline of ``pipeline.sim.baselines`` or the trained controller of ``train_seed``."""
-    if name == "td7":
+    """A baseline of ``pipeline.sim.baselines`` or the trained controller ``name`` of ``train_seed``
+    (a ModelError where it was trained for another case or other tremor axes than ``env.case``)."""
+    if name in TRAINED_CONTROLLERS:
+        from pipeline.evaluate.controllers import ModelError
+
         assert train_seed is not None, "the trained controller needs its training seed"
-        ctrl = TorchScriptController(model_path(models_dir, case, train_seed), int(env.single_observation_space.shape[0]),
-                                     env.f_max)
+        path = model_path(models_dir, case, train_seed, TRAINED_CONTROLLERS[name])
+        ctrl = TorchScriptController(path, int(env.single_observation_space.shape[0]), env.f_max)
         trained_case = ctrl.meta.get("case")
         if trained_case is not None and trained_case != case:
-            from pipeline.evaluate.controllers import ModelError
-
             raise ModelError(ctrl.path, f"model was trained for case {trained_case!r}, not {case!r}")
+        trained_axes = ctrl.meta.get("axes")
+        if trained_axes is not None and trained_axes != env.case:
+            raise ModelError(ctrl.path, f"model was trained on tremor axes {trained_axes!r}, the evaluation's are {env.case!r}")
         return ctrl
     from pipeline.sim.baselines import make_controller
 
@@ -196,30 +215,27 @@ def evaluate_case(
 ) -> Evaluation:
     """Run every controller of ``evaluate.controllers`` on ``case`` (module docstring)."""
     from pipeline.sim.references import load_references
-    from pipeline.sim.tremor import axis_mask
 
     cfg = typed(EvaluateConfig, section(params, "evaluate", source), source, "evaluate")
-    try:
-        axis_mask(case)
-    except ValueError as exc:
-        raise ConfigError(source, f"case {case!r}: {exc}") from None
     if cfg.plot_episode >= cfg.episodes_per_recording:
         raise ConfigError(source, f"evaluate.plot_episode={cfg.plot_episode} must be < episodes_per_recording={cfg.episodes_per_recording}")
-    models_dir = root / "models" if models_dir is None else models_dir
-    seeds = training_seeds(params, source)
-    if "td7" in cfg.controllers:
-        for s in seeds:
-            model_path(models_dir, case, s)  # fail before any rollout if a seed was not trained
-    refs = list(references) if references is not None else load_references(reference_files(params, root, source))
     try:
         from pipeline.sim.vector_env import sim_parts
 
         sim = sim_parts(params.get("sim", {}) or {})
     except ValueError as exc:
         raise ConfigError(source, f"sim: {exc}") from None
-    plot_ref = _plot_recording(refs, case)
+    axes = resolved_axes(case, sim.physics.tremor, source)
+    models_dir = root / "models" if models_dir is None else models_dir
+    seeds = training_seeds(params, source)
+    for name in cfg.controllers:
+        if name in TRAINED_CONTROLLERS:
+            for s in seeds:
+                model_path(models_dir, case, s, TRAINED_CONTROLLERS[name])  # fail before any rollout if a seed was not trained
+    refs = list(references) if references is not None else load_references(reference_files(params, root, source))
+    plot_ref = _plot_recording(refs, axes)
 
-    runs = {name: (seeds if name == "td7" else [None]) for name in cfg.controllers}
+    runs = {name: (seeds if name in TRAINED_CONTROLLERS else [None]) for name in cfg.controllers}
     rows: list[dict[str, Any]] = []
     plotted: dict[str, Episode] = {}  # per controller (TD7: its first seed): the plotted episode
     paired: dict[str, Episode] = {}  # the plotted episode of every controller and seed
@@ -232,7 +248,7 @@ def evaluate_case(
     animated = "td7" if "td7" in cfg.controllers else cfg.controllers[-1]
     for name in cfg.controllers:
         try:
-            env = rollout.make_env(refs, sim_for(name, sim), case, cfg)
+            env = rollout.make_env(refs, sim_for(name, sim), axes, cfg)
         except ValueError as exc:
             raise ConfigError(source, f"sim: {exc}") from None
         try:
@@ -240,7 +256,7 @@ def evaluate_case(
                 controller = build_controller(name, env, case, models_dir, train_seed)
                 label = name if train_seed is None else f"{name} seed {train_seed}"
                 for e in range(cfg.episodes_per_recording):
-                    for ep in rollout.run_round(env, controller, cfg.seed + e, name, case, e, refs,
+                    for ep in rollout.run_round(env, controller, cfg.seed + e, name, axes, e, refs,
                                                 train_seed=train_seed):
                         rows.append(episode_metrics(ep, cfg))
                         if e == cfg.plot_episode and ep.recording == refs[plot_ref].name:
@@ -251,7 +267,7 @@ def evaluate_case(
                         bar.update(len(refs))
         finally:
             env.close()
-        log.info("%s on %s: %d episodes", name, case, len(runs[name]) * cfg.episodes_per_recording * len(refs))
+        log.info("%s on %s: %d episodes", name, axes, len(runs[name]) * cfg.episodes_per_recording * len(refs))
     if bar is not None:
         bar.close()
     _check_paired(paired)
@@ -259,8 +275,30 @@ def evaluate_case(
     return Evaluation(case, cfg, [r.name for r in refs], table, summarise(table),
                       {k: series_frame(v) for k, v in plotted.items()},
                       animation_frames(plotted.get(animated), sim, cfg), train_seeds=seeds,
-                      statistics=seed_statistics(table, case, cfg.bootstrap_reps, cfg.seed),
-                      training_steps_per_s=training_speed(root, case))
+                      statistics=seed_statistics(table, axes, cfg.bootstrap_reps, cfg.seed),
+                      training_steps_per_s=training_speed(root, case), axes=axes,
+                      tremor=tremor_source(sim.physics.tremor, cfg.ranges))
+
+
+def resolved_axes(case: str, tremor: Any, source: str | Path = "params.yaml") -> str:
+    """The tremor axes (joined by '-') that ``case`` stands for: itself, or for ``auto`` the
+    patient's identified axes (``sim.tremor``, read once here); ConfigError naming ``source`` for
+    an unknown axis or an ``auto`` without a patient's tremor."""
+    from pipeline.sim.tremor import AUTO_CASE, axis_mask, load_patient_tremor, resolve_case
+
+    try:
+        axes = resolve_case(case, load_patient_tremor(tremor) if case == AUTO_CASE else None)
+        axis_mask(axes)
+    except ValueError as exc:
+        raise ConfigError(source, f"case {case!r}: {exc}") from None
+    return axes
+
+
+def tremor_source(tremor: Any, ranges: str) -> dict[str, Any]:
+    """Where the evaluation episodes' tremor came from: ``source`` (generic or patient) of the
+    ``ranges`` and, for patient, the ``patient`` subject."""
+    src = tremor.source_for(ranges)
+    return {"source": src, **({"patient": tremor.patient} if src == "patient" else {})}
 
 
 def animation_frames(ep: Episode | None, sim: Any, cfg: EvaluateConfig) -> list[np.ndarray]:
@@ -278,17 +316,18 @@ def animation_frames(ep: Episode | None, sim: Any, cfg: EvaluateConfig) -> list[
         return []
 
 
-def write_outputs(ev: Evaluation, root: Path = Path(".")) -> dict[str, Path]:
-    """Write the case's outputs atomically (module docstring); returns their paths."""
+def write_outputs(ev: Evaluation, root: Path = Path("."), group: str = "") -> dict[str, Path]:
+    """Write the case's outputs atomically (module docstring; ``group``: a sub-directory of each
+    output directory, e.g. ``study/paper``); returns their paths."""
     from pipeline.io import atomic_dir, write_json
 
-    paths = {"metrics": root / "metrics" / f"{ev.case}.json", "evaluation": root / "evaluation" / ev.case,
-             "plots": root / "plots" / ev.case}
+    paths = {"metrics": root / "metrics" / group / f"{ev.case}.json", "evaluation": root / "evaluation" / group / ev.case,
+             "plots": root / "plots" / group / ev.case}
     with atomic_dir(paths["evaluation"]) as tmp:
         tmp.chmod(0o755)
         ev.rows.to_csv(tmp / "episodes.csv", index=False, float_format="%.6g")
         write_json(jsonable(ev.metrics_json()), tmp / SUMMARY_FILE)
-        j = ev.case.split("-")[0]
+        j = ev.axes.split("-")[0]
         first = next(iter(ev.series.values()))
         axis = pd.DataFrame({"step": first["step"], "t_s": first["t_s"], "reference_deg": first[f"{j}_ref_deg"]})
         for name, frame in ev.series.items():

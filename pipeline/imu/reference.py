@@ -420,11 +420,50 @@ def _rows(subject: str, rec_name: str, movement: str, take: int, t: np.ndarray, 
     return df[list(OUTPUT_COLUMNS)]
 
 
-def reference_from_imu(
-    subject: str, imu: pd.DataFrame, imu_meta: dict[str, Any], ori: pd.DataFrame, ori_meta: dict[str, Any],
+def read_table(path: Path) -> tuple[pd.DataFrame, dict[str, Any]]:
+    """A previous stage's parquet table and its metadata; DataError naming ``path`` if it is missing."""
+    from pipeline.io import read_parquet_metadata
+
+    if not path.exists():
+        raise DataError(path, "input table not found (run the previous stage)")
+    return pd.read_parquet(path), read_parquet_metadata(path)
+
+
+def reference_source(cfg: ReferenceConfig, subject_yaml: Path) -> str:
+    """``reference.source``, or subject.yaml's ``reference_source`` (default imu) where it is auto."""
+    import yaml
+
+    if cfg.source != "auto":
+        return cfg.source
+    if not subject_yaml.exists():
+        raise ConfigError(subject_yaml, "subject description not found")
+    source = (yaml.safe_load(subject_yaml.read_text()) or {}).get("reference_source", "imu")
+    if source not in ("imu", "truth"):
+        raise ConfigError(subject_yaml, f"reference_source: '{source}' is not imu or truth")
+    return source
+
+
+@dataclasses.dataclass
+class SubjectAngles:
+    """A subject's full-rate joint angles from its fused orientations: per recording (in the tables'
+    order) the recording and its angles [N, 5] rad (MEASURED_JOINTS), the sample rate (Hz), the
+    calibration poses (deg) and the calibration found."""
+
+    recordings: list[Recording]
+    angles_rad: list[np.ndarray]
+    rate_hz: float
+    pose: dict[str, float]
+    overrides: dict[str, dict[str, float]]
+    calibration: SubjectCalibration
+
+
+def subject_angles(
+    imu: pd.DataFrame, imu_meta: dict[str, Any], ori: pd.DataFrame, ori_meta: dict[str, Any],
     subject_yaml: str | Path, cfg: ReferenceConfig, imu_path: str | Path = "imu table", ori_path: str | Path = "orientation table",
-) -> tuple[pd.DataFrame, dict[str, Any]]:
-    """The reference table and metadata of one subject from its IMU and orientation tables."""
+) -> SubjectAngles:
+    """Calibrate a subject's sensors and decompose every recording into joint angles, at the
+    recordings' rate, before any filtering (the reference low-passes and resamples them; the tremor
+    stage identifies the tremor in them)."""
     rate = float(ori_meta.get("sample_rate_hz") or imu_meta.get("sample_rate_hz") or 0)
     if not rate > 0:
         raise DataError(ori_path, "metadata lacks a positive sample_rate_hz")
@@ -432,14 +471,22 @@ def reference_from_imu(
     recs = load_recordings(imu, ori, rate, pose, overrides, imu_path, ori_path)
     segments = list(recs[0].sensors)
     calib = calibrate_subject(recs, nominal_mountings(imu_meta, segments), bool(ori_meta.get("magnetometer")), cfg.heading, cfg.calibration)
-    parts = [
-        _rows(subject, r.name, r.movement, r.take, r.t, np.rad2deg(recording_joint_angles(r, calib, cfg.calibration)), cfg, cfg.lowpass_hz)
-        for r in recs
-    ]
+    angles = [recording_joint_angles(r, calib, cfg.calibration) for r in recs]
+    return SubjectAngles(recs, angles, rate, pose, overrides, calib)
+
+
+def reference_from_imu(
+    subject: str, imu: pd.DataFrame, imu_meta: dict[str, Any], ori: pd.DataFrame, ori_meta: dict[str, Any],
+    subject_yaml: str | Path, cfg: ReferenceConfig, imu_path: str | Path = "imu table", ori_path: str | Path = "orientation table",
+) -> tuple[pd.DataFrame, dict[str, Any]]:
+    """The reference table and metadata of one subject from its IMU and orientation tables."""
+    a = subject_angles(imu, imu_meta, ori, ori_meta, subject_yaml, cfg, imu_path, ori_path)
+    parts = [_rows(subject, r.name, r.movement, r.take, r.t, np.rad2deg(q), cfg, cfg.lowpass_hz)
+             for r, q in zip(a.recordings, a.angles_rad)]
     meta = {
         "subject": subject, "rate_hz": cfg.rate_hz, "source": "imu",
-        "calibration_pose_deg": pose, "calibration_pose_overrides_deg": overrides, "calibration": calib.as_dict(),
-        "torso": "sensor" if "torso" in segments else "assumed upright and still (no torso sensor)",
+        "calibration_pose_deg": a.pose, "calibration_pose_overrides_deg": a.overrides, "calibration": a.calibration.as_dict(),
+        "torso": "sensor" if "torso" in a.recordings[0].sensors else "assumed upright and still (no torso sensor)",
     }
     return pd.concat(parts, ignore_index=True), meta
 

@@ -22,10 +22,11 @@ from pipeline.stages._cli import parser, run
 def headline_lines(metrics: dict) -> list[str]:
     """One line per controller: IQM [95 % CI] of the tremor-band power removed per tremor axis, of the
     voluntary deviation, hand tremor and mean force; TD7's probabilities of improvement."""
-    axes = metrics["case"].split("-")
+    axes = (metrics.get("axes") or metrics["case"]).split("-")  # case auto: the patient's axes
     seeds = metrics.get("train_seeds") or []
     iqm = metrics["statistics"]["iqm"]
-    lines = [f"case {metrics['case']} ({metrics['ranges']} ranges, {metrics['episodes_per_recording']} episode(s) × "
+    named = metrics["case"] + (f" = {metrics['axes']}" if metrics.get("axes", metrics["case"]) != metrics["case"] else "")
+    lines = [f"case {named} ({metrics['ranges']} ranges, {metrics['episodes_per_recording']} episode(s) × "
              f"{len(metrics['recordings'])} recording(s); TD7 seeds {seeds}); IQM [95 % CI] over seeds × episodes:"]
 
     def f(d: dict | None, digits: int = 1) -> str:
@@ -58,7 +59,7 @@ def main(args: argparse.Namespace) -> None:
 
 def cli(argv: list[str] | None = None) -> int:
     p = parser(__doc__.splitlines()[0])
-    p.add_argument("case", help="tremor axes joined by '-', e.g. EFE or SAA-EFE")
+    p.add_argument("case", help="tremor axes joined by '-', e.g. EFE or SAA-EFE, or auto (the patient's identified axes)")
     p.add_argument("--root", type=Path, default=Path("."), help="project directory (inputs and outputs)")
     p.add_argument("--models", type=Path, default=None, help="models directory (default: <root>/models)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

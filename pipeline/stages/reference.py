@@ -14,36 +14,13 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
-from pathlib import Path
-
-import pandas as pd
-import yaml
 
 from pipeline.config import load_typed
-from pipeline.errors import ConfigError, DataError
-from pipeline.imu.reference import ReferenceConfig, reference_from_imu, reference_from_truth
-from pipeline.io import read_parquet_metadata, write_parquet
+from pipeline.imu.reference import ReferenceConfig, read_table, reference_from_imu, reference_from_truth, reference_source
+from pipeline.io import write_parquet
 from pipeline.stages import _cli
 
 log = logging.getLogger("pipeline.reference")
-
-
-def _read(path: Path) -> tuple[pd.DataFrame, dict]:
-    if not path.exists():
-        raise DataError(path, "input table not found (run the previous stage)")
-    return pd.read_parquet(path), read_parquet_metadata(path)
-
-
-def _source(cfg: ReferenceConfig, subject_yaml: Path) -> str:
-    """reference.source, or subject.yaml's reference_source (default imu) where it is auto."""
-    if cfg.source != "auto":
-        return cfg.source
-    if not subject_yaml.exists():
-        raise ConfigError(subject_yaml, "subject description not found")
-    source = (yaml.safe_load(subject_yaml.read_text()) or {}).get("reference_source", "imu")
-    if source not in ("imu", "truth"):
-        raise ConfigError(subject_yaml, f"reference_source: '{source}' is not imu or truth")
-    return source
 
 
 def reference(args: argparse.Namespace) -> None:
@@ -51,14 +28,14 @@ def reference(args: argparse.Namespace) -> None:
     cfg.check(args.params)
     raw_dir = args.raw / args.subject
     subject_yaml = raw_dir / "subject.yaml"
-    source = _source(cfg, subject_yaml)
+    source = reference_source(cfg, subject_yaml)
     if source == "truth":
         table, meta = reference_from_truth(args.subject, raw_dir, cfg)
     else:
         imu_path = args.imu / f"{args.subject}.parquet"
         ori_path = args.orientation / f"{args.subject}.parquet"
-        imu, imu_meta = _read(imu_path)
-        ori, ori_meta = _read(ori_path)
+        imu, imu_meta = read_table(imu_path)
+        ori, ori_meta = read_table(ori_path)
         table, meta = reference_from_imu(args.subject, imu, imu_meta, ori, ori_meta, subject_yaml, cfg, imu_path, ori_path)
     out = args.out / f"{args.subject}.parquet"
     write_parquet(table, out, meta)

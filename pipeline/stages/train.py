@@ -8,7 +8,10 @@ each seed with its own environments); resumes from and checkpoints to ``checkpoi
 logs each seed's training curves with dvclive to ``dvclive/<case>/seed_<s>/`` and a compact summary
 (the last logged figures, median over seeds) to ``dvclive/<case>.json``; writes
 ``models/<case>/seed_<s>/`` (actor.pt, encoder.pt, controller.pt, config.yaml) for every seed,
-the whole ``models/<case>/`` atomically, when the budget is done.
+the whole ``models/<case>/`` atomically, when the budget is done. With ``train.generic_baseline``
+(a patient's tremor, ``sim.tremor.source: patient``) the same seeds are trained once more, in the
+same batch, on the generic tremor ranges: ``models/<case>/generic/seed_<s>/``,
+``dvclive/<case>/generic/seed_<s>/`` and the ``generic`` block of ``dvclive/<case>.json``.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ from pipeline.config import load_params
 from pipeline.io import atomic_dir, write_json
 from pipeline.stages._cli import parser, run
 from pipeline.train.export import write_model_dir
-from pipeline.train.run import Outcome, case_members, train_config, train_members
+from pipeline.train.run import GENERIC, Outcome, case_members, member_sim, train_config, train_members
 
 #: The summary's figures: the last logged value of each, median over the seeds.
 SUMMARY_KEYS = ("train/return", "train/suppression/", "train/voluntary_rms_deg/", "train/force_n", "train/updates",
@@ -60,7 +63,8 @@ def case_summary(seeds: Sequence[int], histories: Sequence[Sequence[dict[str, fl
 
 
 def write_models(outcome: Outcome, params: dict[str, Any], models_dir: str | Path) -> list[Path]:
-    """``<models_dir>/<case>/seed_<s>/`` for every member of ``outcome``; each case's directory atomically."""
+    """``<models_dir>/<case>/<member directory>/`` (``seed_<s>/``; the generic-trained baseline's
+    ``generic/seed_<s>/``) for every member of ``outcome``; each case's directory atomically."""
     s = outcome.setup
     written = []
     for case in dict.fromkeys(m.case for m in s.members):
@@ -68,13 +72,16 @@ def write_models(outcome: Outcome, params: dict[str, Any], models_dir: str | Pat
             for k, m in enumerate(s.members):
                 if m.case != case:
                     continue
+                sim = member_sim(params.get("sim", {}), m)
                 resolved = {
                     "case": case,
+                    "axes": s.env(k).unwrapped.case,  # the tremor axes trained on (case auto: the patient's)
                     "seed": m.seed,
-                    "batch_seeds": [b.seed for b in s.members if b.case == case],
+                    "tremor_source": m.tremor_source or (sim.get("tremor") or {}).get("source", "generic"),
+                    "batch_seeds": [b.seed for b in s.members if b.case == case and b.tremor_source == m.tremor_source],
                     "train": dataclasses.asdict(s.cfg),
                     "agent": dataclasses.asdict(s.agent_cfg),
-                    "sim": params.get("sim", {}),
+                    "sim": sim,
                     "references": [r.name for r in s.references],
                     "obs_dim": s.spec["obs_dim"],
                     "action_dim": s.spec["action_dim"],
@@ -82,7 +89,7 @@ def write_models(outcome: Outcome, params: dict[str, Any], models_dir: str | Pat
                     "training_steps": outcome.training_steps[k],
                     "device": str(s.device),
                 }
-                write_model_dir(tmp / f"seed_{m.seed}", s.agent.export_modules(k, use_checkpoint=True), s.env(k), resolved)
+                write_model_dir(tmp / m.directory, s.agent.export_modules(k, use_checkpoint=True), s.env(k), resolved)
         written.append(Path(models_dir) / case)
     return written
 
@@ -96,17 +103,23 @@ def train_case(case: str, params: dict, models_dir: Path, checkpoints_dir: Path,
     is written it is deleted, so a later run with other settings starts afresh instead of meeting a
     checkpoint of a different configuration.
     """
-    members = case_members(case, train_config(params, source).seeds)
+    cfg = train_config(params, source)
+    members = case_members(case, cfg.seeds, cfg.generic_baseline)
     checkpoint_dir = Path(checkpoints_dir) / case
     case_live = Path(live_dir) / case
-    keep = {f"seed_{m.seed}" for m in members}
+    keep = {m.directory.split("/")[0] for m in members}
     if case_live.is_dir():  # curves of seeds no longer trained would pass for this run's
         for stale in case_live.iterdir():
             if stale.name not in keep:
                 shutil.rmtree(stale) if stale.is_dir() else stale.unlink()
     outcome = train_members(members, params, checkpoint_dir=checkpoint_dir,
-                            live_dirs=[case_live / f"seed_{m.seed}" for m in members], source=source, progress=progress)
-    write_json(case_summary([m.seed for m in members], outcome.histories), Path(live_dir) / f"{case}.json")
+                            live_dirs=[case_live / m.directory for m in members], source=source, progress=progress)
+    primary = [k for k, m in enumerate(members) if not m.tremor_source]
+    summary = case_summary([members[k].seed for k in primary], [outcome.histories[k] for k in primary])
+    baseline = [k for k, m in enumerate(members) if m.tremor_source == GENERIC]
+    if baseline:  # the generic-trained controllers' figures beside the patient-trained ones'
+        summary[GENERIC] = case_summary([members[k].seed for k in baseline], [outcome.histories[k] for k in baseline])
+    write_json(summary, Path(live_dir) / f"{case}.json")
     (path,) = write_models(outcome, params, models_dir)
     shutil.rmtree(checkpoint_dir, ignore_errors=True)
     return path

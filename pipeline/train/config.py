@@ -43,6 +43,10 @@ class TrainConfig:
     episodes end at the same steps and TD7's update bursts, which follow episode ends, coincide:
     one batched update serves every seed. With ``random`` each seed draws its own recordings and
     the bursts fall apart (measured: 2.5 × the batched updates for three seeds)."""
+    generic_baseline: bool = False
+    """With a patient's tremor (``sim.tremor.source: patient``): also train every seed on the generic
+    tremor ranges, in the same batch (``models/<case>/generic/seed_<s>/``), the baseline that the
+    evaluation's ``td7_generic`` controller runs on the patient's tremor (experiment=patient)."""
 
 
 #: Fields that do not change what is computed: a checkpoint written under other values resumes.

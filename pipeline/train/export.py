@@ -112,6 +112,8 @@ def write_model_dir(path: str | Path, modules: dict[str, nn.Module], env: Any, r
     obs_cfg = getattr(getattr(base, "config", None), "observation", None)
     meta = {
         "case": resolved.get("case"),
+        "axes": resolved.get("axes"),  # the tremor axes trained on (case auto: the patient's)
+        "tremor_source": resolved.get("tremor_source"),  # generic or patient: the training episodes' tremor
         "obs_mode": getattr(obs_cfg, "mode", None),
         "observation_layout": list(base.observation_layout()) if hasattr(base, "observation_layout") else None,
         "actuators": list(getattr(base.exo, "names", [])) if hasattr(base, "exo") else None,

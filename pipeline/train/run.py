@@ -88,20 +88,47 @@ def _one_group(info: dict[str, Any]) -> None:
 
 @dataclass(frozen=True)
 class Member:
-    """One agent of a training batch: a tremor case and a training seed."""
+    """One agent of a training batch: a tremor case, a training seed and, where it is not
+    ``sim.tremor.source``, the tremor source of its training episodes (``generic``: the controller
+    trained on the generic ranges beside patient-trained ones, ``train.generic_baseline``)."""
 
     case: str
     seed: int
+    tremor_source: str = ""  # empty: sim.tremor.source
+
+    @property
+    def directory(self) -> str:
+        """``seed_<seed>``, or ``<tremor_source>/seed_<seed>``: the member's directory below the case's."""
+        seed_dir = f"seed_{self.seed}"
+        return f"{self.tremor_source}/{seed_dir}" if self.tremor_source else seed_dir
 
     @property
     def name(self) -> str:
-        """``<case>/seed_<seed>``: the member's directory below models/ and dvclive/."""
-        return f"{self.case}/seed_{self.seed}"
+        """``<case>/<directory>``: the member's directory below models/ and dvclive/."""
+        return f"{self.case}/{self.directory}"
 
 
-def case_members(case: str, seeds: Sequence[int]) -> list[Member]:
-    """The members that train ``case`` with each of ``seeds``."""
-    return [Member(case, int(s)) for s in seeds]
+def case_members(case: str, seeds: Sequence[int], generic_baseline: bool = False) -> list[Member]:
+    """The members that train ``case`` with each of ``seeds``; with ``generic_baseline``, the same
+    seeds once more on the generic tremor ranges."""
+    members = [Member(case, int(s)) for s in seeds]
+    return members + ([Member(case, int(s), GENERIC) for s in seeds] if generic_baseline else [])
+
+
+#: The tremor source of the generic-trained baseline members (pipeline.sim.tremor.SOURCES).
+GENERIC = "generic"
+
+
+def member_sim(sim: dict[str, Any], member: Member) -> dict[str, Any]:
+    """The ``sim`` section for ``member``'s environments: ``sim`` itself, or with the member's tremor
+    source for the training ranges (the test ranges keep ``sim.tremor``'s, so that case ``auto``
+    still resolves to the patient's axes)."""
+    if not member.tremor_source:
+        return sim
+    tremor = dict(sim.get("tremor") or {})
+    tremor["test_source"] = tremor.get("test_source") or tremor.get("source", "generic")
+    tremor["source"] = member.tremor_source
+    return {**sim, "tremor": tremor}
 
 
 def train_config(params: dict[str, Any], source: str | Path = "params.yaml") -> TrainConfig:
@@ -153,8 +180,8 @@ def build(members: Sequence[Member], params: dict[str, Any], references: list[Re
         if m.case != "auto":  # auto: the patient's identified axes (sim.tremor), resolved by the env
             case_axes(m.case)
         try:
-            env = make_vector_env(references, sim, cfg.num_envs, ranges=cfg.ranges, seed=m.seed, case=m.case,
-                                  assignment=cfg.assignment)
+            env = make_vector_env(references, member_sim(sim, m), cfg.num_envs, ranges=cfg.ranges, seed=m.seed,
+                                  case=m.case, assignment=cfg.assignment)
         except ValueError as exc:
             raise ConfigError(source, f"sim/train: {exc}") from None
         axes = case_axes(env.case)
@@ -171,7 +198,8 @@ def build(members: Sequence[Member], params: dict[str, Any], references: list[Re
                      total_env_steps=cfg.steps if agent_cfg.noise_decay else None)
     trainer = BatchTrainer(envs, agent, seeds=seeds, group_fn=_movement_group if agent_cfg.per_group_replay else _one_group)
     spec = {
-        "cases": [m.case for m in members], "seeds": seeds, "obs_dim": obs_dim, "action_dim": action_dim,
+        "cases": [m.case for m in members], "seeds": seeds,
+        **({"tremor_sources": [m.tremor_source for m in members]} if any(m.tremor_source for m in members) else {}), "obs_dim": obs_dim, "action_dim": action_dim,
         "n_groups": n_groups, "agent": dataclasses.asdict(agent_cfg), "sim": sim,
         # the members are checked on their own (a clearer message than a fingerprint difference)
         "train": {k: v for k, v in dataclasses.asdict(cfg).items() if k not in RESUMABLE_FIELDS | {"seeds"}},
@@ -301,7 +329,9 @@ def train_members(
     total_vsteps = math.ceil(cfg.steps / n_envs)
     log_vsteps = max(1, math.ceil(cfg.log_every / n_envs))
     ckpt_vsteps = max(1, math.ceil(cfg.checkpoint_every / n_envs))
-    label = ", ".join(m.name for m in members)
+    label = ", ".join(m.name for m in members) if len(members) <= 4 else (
+        f"{len(members)} members ({'+'.join(dict.fromkeys(m.case for m in members))} × seeds "
+        f"{sorted({m.seed for m in members})})")
 
     histories: dict[str, list[dict[str, float]]] = {m.name: [] for m in members}
     resumed_from = None

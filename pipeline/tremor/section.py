@@ -1,17 +1,21 @@
-"""The report's tremor section: per subject, the identified tremor (a table) and its spectrum (a figure).
+"""The report's tremor section: per subject, the identified tremor (a table) and its spectrum (a
+figure), and where it was evaluated, the controller trained on it against the generic-trained one.
 
-``tremor_section(paths, out_dir)`` reads the tremor stage's documents
+``tremor_section(paths, out_dir, evaluations)`` reads the tremor stage's documents
 (``processed/tremor/<subject>.json``, docs/tremor.md) and returns the section's markdown and the
 figures it wrote (``<out_dir>/tremor_<subject>.png``: PSD per joint on a log scale, the tremor band
 shaded, the dominant frequency marked). Image links are relative to ``out_dir``, where the
-report's markdown is written.
+report's markdown is written. ``evaluations`` (case → ``evaluation/<case>/summary.json``) add,
+per subject, every case evaluated on its tremor with both ``td7`` and ``td7_generic``: IQM [95 %
+CI] over seeds × paired episodes and the probability that the patient-trained controller does
+better (``comparison_table``).
 """
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Iterable
+from typing import Any, Iterable, Mapping
 
 import numpy as np
 
@@ -67,8 +71,70 @@ def spectrum_figure(doc: dict, path: Path) -> Path:
     return path
 
 
-def tremor_section(paths: Iterable[str | Path], out_dir: str | Path) -> tuple[str, list[Path]]:
-    """(markdown, figure paths) of the report's tremor section for the documents at ``paths``."""
+def _ci(d: Mapping[str, Any] | None, digits: int = 1) -> str:
+    if not d or d.get("iqm") is None:
+        return "–"
+    return f"{d['iqm']:.{digits}f} [{_fmt(d.get('ci_low'), digits)}, {_fmt(d.get('ci_high'), digits)}]"
+
+
+#: The rows of the comparison: controller → label ({subject} is the patient).
+COMPARED = {"td7": "TD7 trained on {subject}'s tremor", "td7_generic": "TD7 trained on the generic ranges",
+            "oracle": "oracle (privileged)", "classical": "classical (DOB + AR predictor)", "none": "no exoskeleton"}
+
+
+def on_patient(evaluations: Mapping[str, Mapping[str, Any]], subject: str) -> dict[str, Mapping[str, Any]]:
+    """The evaluations of ``evaluations`` run on ``subject``'s tremor with both the patient-trained and
+    the generic-trained controller."""
+    return {case: m for case, m in evaluations.items()
+            if (m.get("tremor") or {}).get("patient") == subject
+            and {"td7", "td7_generic"} <= set(m.get("statistics", {}).get("iqm", {}))}
+
+
+def comparison_table(subject: str, evaluations: Mapping[str, Mapping[str, Any]]) -> list[str]:
+    """Markdown: per case evaluated on ``subject``'s tremor, each controller's IQM [95 % CI] of the
+    tremor-band power removed per tremor axis and on average, voluntary deviation and mean force,
+    then the probability of improvement of the patient-trained controller over the generic-trained."""
+    lines = []
+    for case, m in evaluations.items():
+        axes = (m.get("axes") or case).split("-")
+        iqm, seeds = m["statistics"]["iqm"], m.get("train_seeds") or []
+        named = case if (m.get("axes") or case) == m.get("case", case) else f"{m.get('case')} = {m['axes']}"
+        lines += [f"Case {named}, {m.get('ranges', 'test')} ranges around {subject}'s tremor, "
+                  f"{m.get('episodes_per_recording')} episode(s) × {len(m.get('recordings') or [])} recording(s), "
+                  f"training seeds {seeds}; IQM [95 % CI] over seeds × paired episodes:", "",
+                  "| controller | " + " | ".join(f"{j} power removed %" for j in axes)
+                  + " | mean % | voluntary deviation ° | mean force N |",
+                  "|---|" + "---|" * (len(axes) + 3)]
+        for ctrl, label in COMPARED.items():
+            st = iqm.get(ctrl)
+            if not st:
+                continue
+            cells = [_ci(st.get(f"power_reduction_pct_{j}")) for j in axes]
+            lines.append(f"| {label.format(subject=subject)} | " + " | ".join(cells)
+                         + f" | {_ci(st.get('power_reduction_pct'))} | {_ci(st.get('voluntary_deviation_deg'), 2)}"
+                         f" | {_ci(st.get('force_mean_n'))} |")
+        seed_rows = [(COMPARED[c].format(subject=subject), m["statistics"].get(k) or {})
+                     for c, k in (("td7", "seed_medians"), ("td7_generic", "seed_medians_td7_generic"))]
+        if all(block.get("power_reduction_pct") for _, block in seed_rows):
+            lines += ["", "Each training seed's median (tremor-band power removed % / voluntary deviation °): "
+                      + "; ".join(f"{label}: " + ", ".join(
+                          f"s{s} {_fmt(block['power_reduction_pct'][s], 1)} / {_fmt(block['voluntary_deviation_deg'].get(s))}"
+                          for s in block["power_reduction_pct"]) for label, block in seed_rows) + "."]
+        better = m["statistics"].get("improvement", {}).get("td7_over_td7_generic", {})
+        p_power, p_dev = better.get("power_reduction_pct"), better.get("voluntary_deviation_deg")
+        if p_power and p_dev and p_power.get("p") is not None:
+            lines += ["", f"Probability that the patient-trained controller does better on a paired episode "
+                          f"[95 % CI]: more tremor-band power removed {p_power['p']:.2f} "
+                          f"[{p_power['ci_low']:.2f}, {p_power['ci_high']:.2f}], less voluntary deviation "
+                          f"{p_dev['p']:.2f} [{p_dev['ci_low']:.2f}, {p_dev['ci_high']:.2f}]."]
+        lines.append("")
+    return lines
+
+
+def tremor_section(paths: Iterable[str | Path], out_dir: str | Path,
+                   evaluations: Mapping[str, Mapping[str, Any]] | None = None) -> tuple[str, list[Path]]:
+    """(markdown, figure paths) of the report's tremor section for the documents at ``paths``;
+    ``evaluations`` (case → summary) add each subject's patient- against generic-trained comparison."""
     out_dir = Path(out_dir)
     docs = [json.loads(Path(p).read_text()) for p in sorted(map(Path, paths))]
     if not docs:
@@ -83,4 +149,8 @@ def tremor_section(paths: Iterable[str | Path], out_dir: str | Path) -> tuple[st
         fig = spectrum_figure(doc, out_dir / f"tremor_{doc['subject']}.png")
         figures.append(fig)
         lines += [f"![{doc['subject']} tremor spectrum]({fig.name})", ""]
+        compared = on_patient(evaluations or {}, doc["subject"]) if doc["axes"] else {}
+        if compared:
+            lines += [f"#### {doc['subject']}: the controller trained on its tremor against one trained on the "
+                      "generic ranges, both on its tremor", "", *comparison_table(doc["subject"], compared)]
     return "\n".join(lines), figures

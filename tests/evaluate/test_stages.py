@@ -127,3 +127,84 @@ def test_report_of_a_case_that_was_not_evaluated_is_a_clear_error(evaluated, tmp
     rc = report_stage.cli(["--params", str(write_params(tmp_path, params)), "--root", str(evaluated)])
     assert rc == 2
     assert "evaluation/SAA/summary.json: not found: case 'SAA' was not evaluated" in capsys.readouterr().err
+
+
+PATIENT = {"subject": "p1", "axes": ["SFE", "EFE"], "dominant_hz": 5.4,
+           "joints": {"SFE": {"harmonic_hz": 10.8, "torque_harmonic_ratio": 0.3, "torque_peak_nm": 6.0},
+                      "EFE": {"harmonic_hz": 10.8, "torque_harmonic_ratio": 0.5, "torque_peak_nm": 2.0}}}
+
+
+def _patient_project(project, root):
+    """``project``'s references with patient p1's tremor document, params on it (case auto, the
+    generic-trained baseline evaluated beside TD7) and dummy models for both."""
+    from pipeline.evaluate import rollout
+    from pipeline.evaluate.config import EvaluateConfig
+    from pipeline.evaluate.dummy import write_dummy_model
+    from pipeline.sim.references import load_references
+
+    shutil.copytree(project / "processed", root / "processed")
+    doc = {**PATIENT, "band_hz": [3.0, 13.0], "spectrum": {"frequency_hz": [0.0, 10.0], "psd_deg2_per_hz": {}},
+           "recordings": []}
+    doc["joints"] = {j: {**e, "tremor": True, "status": "tremor", "dominant_hz": 5.4, "harmonic_ratio": 0.1,
+                         "amplitude_deg": 1.0, "amplitude_p10_deg": 0.8, "amplitude_p90_deg": 1.2,
+                         "torque_amplitude_nm": 1.0} for j, e in PATIENT["joints"].items()}
+    (root / "processed" / "tremor").mkdir()
+    (root / "processed" / "tremor" / "p1.json").write_text(json.dumps(doc))
+    params = small_params(controllers=["td7", "td7_generic", "none"])
+    params["cases"] = ["auto"]
+    params["sim"]["tremor"].update({"source": "patient", "patient": "p1", "patient_dir": str(root / "processed" / "tremor")})
+    refs = load_references(root / "processed" / "reference" / "virtual_01.parquet")
+    env = rollout.make_env(refs, params["sim"], "auto", EvaluateConfig())
+    for seed in SEEDS:
+        for variant in ("", "generic"):
+            write_dummy_model(root / "models", "auto", env.single_observation_space.shape[0], env.f_max, seed=seed,
+                              variant=variant)
+    env.close()
+    return params
+
+
+def test_case_auto_is_evaluated_on_the_patients_axes_beside_the_generic_trained_controller(project, tmp_path):
+    root = tmp_path / "p"
+    params = write_params(tmp_path, _patient_project(project, root))
+    assert evaluate_stage.cli(["auto", "--params", str(params), "--root", str(root), "--no-progress"]) == 0
+    m = json.loads((root / "evaluation" / "auto" / "summary.json").read_text())
+    assert m["case"] == "auto" and m["axes"] == "SFE-EFE" and m["tremor"] == {"source": "patient", "patient": "p1"}
+    assert set(m["controllers"]) == {"td7", "td7_generic", "none"}
+    assert {"power_reduction_pct_SFE", "power_reduction_pct_EFE"} <= set(m["statistics"]["iqm"]["td7_generic"])
+    assert set(m["statistics"]["improvement"]) == {"td7_over_none", "td7_over_td7_generic"}
+    assert set(m["statistics"]["seed_medians_td7_generic"]["power_reduction_pct"]) == {str(s) for s in SEEDS}
+    eps = pd.read_csv(root / "evaluation" / "auto" / "episodes.csv")
+    assert set(eps["case"]) == {"SFE-EFE"}
+    generic = eps[eps["controller"] == "td7_generic"]
+    assert sorted(set(generic["train_seed"].astype(int))) == list(SEEDS)
+    # paired episodes, different controllers: the free twin is the same, the controlled arm is not
+    td7 = eps[eps["controller"] == "td7"].reset_index(drop=True)
+    generic = generic.reset_index(drop=True)
+    assert (td7["voluntary_deviation_free_deg"] == generic["voluntary_deviation_free_deg"]).all()
+    assert not (td7["power_reduction_pct"] == generic["power_reduction_pct"]).all()
+    compact = json.loads((root / "metrics" / "auto.json").read_text())
+    assert set(compact) == {"td7", "td7_generic"}
+    assert (root / "plots" / "auto" / "td7_generic.csv").exists()
+    assert list(pd.read_csv(root / "evaluation" / "auto" / "tremor_axis.csv").columns)[2] == "reference_deg"
+
+    assert report_stage.cli(["--params", str(params), "--root", str(root)]) == 0
+    text = (root / "reports" / "report.md").read_text()
+    assert "| SFE-EFE | cuff | TD7 (ours) | SFE " in text  # the headline names the axes case auto stood for
+    assert "#### p1: the controller trained on its tremor against one trained on the generic ranges" in text
+    assert "Case auto = SFE-EFE, test ranges around p1's tremor" in text
+    assert "| TD7 trained on p1's tremor | " in text and "| TD7 trained on the generic ranges | " in text
+    assert "Probability that the patient-trained controller does better on a paired episode" in text
+    assert "Each training seed's median (tremor-band power removed % / voluntary deviation °): TD7 trained on p1's" in text
+
+
+def test_case_auto_without_a_patients_tremor_and_a_missing_generic_model_are_clear_errors(project, tmp_path, capsys):
+    root = tmp_path / "p"
+    params = _patient_project(project, root)
+    generic = dict(params, sim={**params["sim"], "tremor": {**params["sim"]["tremor"], "source": "generic"}})
+    assert evaluate_stage.cli(["auto", "--params", str(write_params(tmp_path, generic)), "--root", str(root)]) == 2
+    assert "case 'auto': case 'auto' needs sim.tremor.source: patient" in capsys.readouterr().err
+    shutil.rmtree(root / "models" / "auto" / "generic" / "seed_1")
+    assert evaluate_stage.cli(["auto", "--params", str(write_params(tmp_path, params)), "--root", str(root)]) == 2
+    err = capsys.readouterr().err
+    assert "models/auto/generic/seed_1/controller.pt: no trained controller for case 'auto', training seed 1" in err
+    assert "generic-trained controller" in err and not (root / "metrics" / "auto.json").exists()

@@ -239,3 +239,20 @@ def test_interrupted_training_leaves_no_corrupt_output_and_resumes(reproduced: P
     for seed in reproduced.params()["train"]["seeds"]:
         assert (root / "models" / "EFE" / f"seed_{seed}" / "controller.pt").is_file()
     assert not state.parent.exists(), "the training state outlives the finished model"
+
+
+def test_exp_run_study_trains_each_observation_mode_and_reports_every_case(reproduced: Project):
+    # experiment=study's keys (cases: [], both observation modes) at the smoke budgets, on two cases
+    overrides = ("experiment=smoke", "cases=[]", "study.observations=[paper,sensor]", "study.cases=[SFE,SAA-EFE]")
+    result = reproduced.dvc("exp", "run", *[arg for o in overrides for arg in ("-S", o)])
+    assert {"study@paper", "study@sensor", "report"} <= result.ran, result
+    assert not any(s.startswith(("train@", "evaluate@")) for s in result.ran), result
+    root = reproduced.root
+    text = (root / "reports" / "report.md").read_text()
+    for case in ("SFE", "SAA-EFE"):
+        for obs in ("paper", "sensor"):
+            assert f"| {case} | TD7, {obs} observation |" in text
+            assert (root / "metrics" / "study" / obs / f"{case}.json").is_file()
+    shown = reproduced.dvc("metrics", "show")
+    assert "metrics/study/sensor/SAA-EFE.json" in shown.output, shown
+    print(f"\ndvc exp run (study, 2 cases × 2 modes): {result.seconds:.1f} s")

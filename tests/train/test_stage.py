@@ -131,6 +131,50 @@ def test_members_of_different_cases_train_together_each_on_its_axes(tmp_path):
     assert all(n > 0 for n in out.training_steps)
 
 
+PATIENT = {"subject": "p1", "axes": ["SFE", "EFE"], "dominant_hz": 5.4,
+           "joints": {"SFE": {"harmonic_hz": 10.8, "torque_harmonic_ratio": 0.3, "torque_peak_nm": 6.0},
+                      "EFE": {"harmonic_hz": 10.8, "torque_harmonic_ratio": 0.5, "torque_peak_nm": 2.0}}}
+
+
+def _patient_params(tmp_path: Path, **train) -> dict:
+    """Tiny params on the patient p1's tremor (processed/tremor/p1.json in tmp_path)."""
+    tremor_dir = tmp_path / "tremor"
+    tremor_dir.mkdir(exist_ok=True)
+    (tremor_dir / "p1.json").write_text(json.dumps(PATIENT))
+    params = tiny_params(tmp_path, **train)
+    params["sim"]["tremor"].update({"source": "patient", "patient": "p1", "patient_dir": str(tremor_dir)})
+    return params
+
+
+@pytest.mark.filterwarnings("ignore:`torch.jit.load` is deprecated:DeprecationWarning")
+def test_generic_baseline_trains_beside_the_patient_seeds_in_one_batch(tmp_path):
+    params = _patient_params(tmp_path, generic_baseline=True)
+    assert _run(write_params(tmp_path, params), tmp_path, case="auto") == 0
+    case_dir = tmp_path / "models" / "auto"
+    assert sorted(p.name for p in case_dir.iterdir()) == ["generic", "seed_0", "seed_1"]
+    assert sorted(p.name for p in (case_dir / "generic").iterdir()) == ["seed_0", "seed_1"]
+    for sub, source in (("", "patient"), ("generic", "generic")):
+        cfg = yaml.safe_load((case_dir / sub / "seed_1" / "config.yaml").read_text())
+        assert cfg["case"] == "auto" and cfg["axes"] == "SFE-EFE" and cfg["tremor_source"] == source
+        assert cfg["sim"]["tremor"]["source"] == source and cfg["batch_seeds"] == [0, 1]
+        meta = load_meta(case_dir / sub / "seed_1" / "controller.pt")
+        assert meta["axes"] == "SFE-EFE" and meta["tremor_source"] == source
+        assert (tmp_path / "live" / "auto" / sub / "seed_1" / "plots" / "metrics" / "train" / "return.tsv").exists()
+    summary = json.loads((tmp_path / "live" / "auto.json").read_text())
+    assert summary["n_seeds"] == 2 and summary["generic"]["n_seeds"] == 2
+
+
+def test_generic_members_train_on_the_generic_ranges(tmp_path):
+    params = _patient_params(tmp_path)
+    out = train_members([Member("auto", 0), Member("auto", 0, "generic")], params, load_references(tmp_path / "refs"),
+                        progress=False, stop_after=4)
+    assert [m.name for m in out.setup.members] == ["auto/seed_0", "auto/generic/seed_0"]
+    patient, generic = (out.setup.env(k).unwrapped for k in (0, 1))
+    assert patient.case == generic.case == "SFE-EFE"
+    assert patient.ranges.f1 == pytest.approx([5.15, 5.65])  # around the patient's 5.4 Hz
+    assert generic.ranges.f1 == params["sim"]["randomisation"]["train"]["f1"]
+
+
 def test_case_axes():
     assert case_axes("SAA-EFE").tolist() == [1, 3]
     with pytest.raises(ConfigError):

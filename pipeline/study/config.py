@@ -1,0 +1,56 @@
+"""Typed configuration of the study (``study:`` in params.yaml, ``conf/study/default.yaml``)."""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from pipeline.config import section, typed
+from pipeline.errors import ConfigError
+
+#: The joints that carry tremor in the paper's study (docs/model.md §4).
+TREMOR_AXES = ("SFE", "SAA", "SEIR", "EFE")
+
+
+def all_cases() -> list[str]:
+    """The paper's 15 tremor cases: every non-empty combination of TREMOR_AXES, single axes first."""
+    return ["-".join(c) for r in range(1, len(TREMOR_AXES) + 1) for c in itertools.combinations(TREMOR_AXES, r)]
+
+
+@dataclass
+class StudyConfig:
+    """Which tremor cases and observation modes the study trains and evaluates, and how.
+
+    Every case trains ``train.seeds`` with the rest of params.yaml as it is; one stage instance per
+    observation mode (``study@<mode>``) trains all its cases × seeds in ``workers`` processes, each
+    process one batched agent over its share of the cases.
+    """
+
+    observations: list[str] = field(default_factory=list)
+    """Observation modes (``sim.env.observation.mode``): one ``study@<mode>`` each; empty: no study."""
+    cases: list[str] = field(default_factory=all_cases)
+    """Tremor cases, axes joined by '-' (default: the paper's 15)."""
+    workers: int = 2
+    """Processes per observation mode (one torch thread each); the cases are dealt out between them."""
+    animate: bool = False
+    """Render ``arm.gif`` for every case (≈ 5 s of CPU per case)."""
+
+
+def study_config(params: dict[str, Any], source: str | Path = "params.yaml") -> StudyConfig:
+    """The typed ``study`` section, with its values checked."""
+    from pipeline.sim.observation import MODES
+    from pipeline.train.run import case_axes
+
+    cfg = typed(StudyConfig, section(params, "study", source), source, "study")
+    unknown = [m for m in cfg.observations if m not in MODES]
+    if unknown or len(set(cfg.observations)) != len(cfg.observations):
+        raise ConfigError(source, f"study.observations must be distinct modes of {list(MODES)}, got {cfg.observations}")
+    if not cfg.cases or len(set(cfg.cases)) != len(cfg.cases):
+        raise ConfigError(source, f"study.cases must be a non-empty list of distinct cases, got {cfg.cases}")
+    for case in cfg.cases:
+        case_axes(case)
+    if cfg.workers < 1:
+        raise ConfigError(source, f"study.workers must be >= 1, got {cfg.workers}")
+    return cfg

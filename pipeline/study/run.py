@@ -1,0 +1,136 @@
+"""Run the study for one observation mode: train every case × seed, then evaluate every case.
+
+``run_study(params, observation, root)`` deals ``study.cases`` out to ``study.workers`` processes
+(spawned, one torch thread each). A worker trains all its cases × ``train.seeds`` as one batched
+agent (``pipeline.train.run.train_members``: one gradient computation for every member, where one
+process per case would pay the per-operation overhead once per case), writes their models, then
+evaluates its cases with every controller on the paired test episodes. Everything goes below the
+project's output directories, in the sub-directory ``study/<observation>``:
+
+- ``models/study/<obs>/<case>/seed_<s>/``  the trained controllers (as ``models/<case>/``)
+- ``dvclive/study/<obs>/<case>/seed_<s>/`` each member's training curves, ``<case>.json`` the last figures
+- ``evaluation/study/<obs>/<case>/``       summary.json, episodes.csv (as ``evaluation/<case>/``)
+- ``evaluation/study/<obs>/study.json``    the cases, the workers and where the time went
+- ``metrics/study/<obs>/<case>.json``      the headline figures (DVC metrics)
+- ``plots/study/<obs>/<case>/``            one episode's per-step series per controller
+
+A worker resumes an interrupted training from ``checkpoints/study/<obs>/<group>/``.
+"""
+
+from __future__ import annotations
+
+import copy
+import logging
+import os
+import shutil
+import time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+from pipeline.study.config import study_config
+
+log = logging.getLogger(__name__)
+
+
+def group_name(observation: str) -> str:
+    """The sub-directory of the study's outputs for ``observation``: ``study/<observation>``."""
+    return f"study/{observation}"
+
+
+def variant_params(params: dict[str, Any], observation: str) -> dict[str, Any]:
+    """``params`` with the observation mode set to ``observation`` (and nothing else changed)."""
+    out = copy.deepcopy(params)
+    out.setdefault("sim", {}).setdefault("env", {}).setdefault("observation", {})["mode"] = observation
+    return out
+
+
+def deal(cases: list[str], workers: int) -> list[list[str]]:
+    """``cases`` dealt out round-robin to at most ``workers`` non-empty groups (all cases cost alike:
+    the observation and action sizes do not depend on the case)."""
+    n = max(1, min(workers, len(cases)))
+    return [cases[i::n] for i in range(n)]
+
+
+def _worker_init() -> None:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(processName)s %(name)s %(levelname)s %(message)s",
+                        datefmt="%H:%M:%S")
+
+
+def train_and_evaluate(params: dict[str, Any], cases: list[str], root: Path, group: str, checkpoint_dir: Path,
+                       source: str = "params.yaml") -> dict[str, Any]:
+    """Train ``cases`` × ``train.seeds`` as one batch, write their models and curves, evaluate each
+    case; returns this worker's timings (s) and counts."""
+    from pipeline.evaluate.run import evaluate_case, training_speed, write_outputs
+    from pipeline.io import write_json
+    from pipeline.sim.references import load_references
+    from pipeline.stages.train import case_summary, write_models
+    from pipeline.train.run import Member, reference_files, train_config, train_members
+
+    cfg = train_config(params, source)
+    references = load_references(reference_files(cfg, params, root))
+    members = [Member(case, s) for case in cases for s in cfg.seeds]
+    live = root / "dvclive" / group
+    t0 = time.perf_counter()
+    outcome = train_members(members, params, references, checkpoint_dir,
+                            [live / m.name for m in members], source, progress=False)
+    for case in cases:
+        histories = [h for m, h in zip(members, outcome.histories) if m.case == case]
+        write_json(case_summary(cfg.seeds, histories), live / f"{case}.json")
+    write_models(outcome, params, root / "models" / group)
+    shutil.rmtree(checkpoint_dir, ignore_errors=True)
+    t1 = time.perf_counter()
+    for case in cases:
+        ev = evaluate_case(case, params, root=root, models_dir=root / "models" / group, references=references,
+                           source=source)
+        ev.training_steps_per_s = training_speed(root, case, group)
+        write_outputs(ev, root, group)
+        log.info("%s %s: td7 %s", group, case, ev.compact_metrics().get("td7"))
+    t2 = time.perf_counter()
+    return {"cases": cases, "members": len(members), "train_s": round(t1 - t0, 1), "evaluate_s": round(t2 - t1, 1),
+            "env_steps_per_member": outcome.env_steps, "updates_per_member": max(outcome.training_steps),
+            "train_cpu_s": round(outcome.cpu_s, 1)}
+
+
+def run_study(params: dict[str, Any], observation: str, root: Path = Path("."),
+              checkpoints: Path = Path("checkpoints"), source: str = "params.yaml") -> dict[str, Any]:
+    """Train and evaluate every case of ``study.cases`` with ``observation`` (module docstring);
+    returns and writes ``evaluation/study/<observation>/study.json``."""
+    from pipeline.errors import ConfigError
+    from pipeline.io import write_json
+
+    cfg = study_config(params, source)
+    if observation not in cfg.observations:
+        raise ConfigError(source, f"observation mode {observation!r} is not in study.observations {cfg.observations}")
+    params = variant_params(params, observation)
+    if not cfg.animate:
+        params["evaluate"] = {**params.get("evaluate", {}), "gif_frames": 0}
+    group = group_name(observation)
+    groups = deal(list(cfg.cases), cfg.workers)
+    log.info("%s: %d cases × %d seeds in %d worker process(es): %s", group, len(cfg.cases),
+             len(params["train"]["seeds"]), len(groups), ["+".join(g) for g in groups])
+    t0 = time.perf_counter()
+    jobs = [(params, g, root, group, checkpoints / group / f"group_{i}_of_{len(groups)}", str(source))
+            for i, g in enumerate(groups)]
+    if len(groups) == 1:
+        results = [train_and_evaluate(*jobs[0])]
+    else:
+        with ProcessPoolExecutor(len(groups), mp_context=get_context("spawn"), initializer=_worker_init) as pool:
+            results = list(pool.map(train_and_evaluate, *zip(*jobs)))
+    wall = time.perf_counter() - t0
+    for sub in ("models", "dvclive", "evaluation", "metrics", "plots"):  # cases no longer in the study
+        base = root / sub / group
+        for stale in base.glob("*") if base.is_dir() else []:
+            name = stale.name.removesuffix(".json")
+            if name not in cfg.cases and stale.name != STUDY_FILE:
+                shutil.rmtree(stale) if stale.is_dir() else stale.unlink()
+    summary = {"observation": observation, "cases": list(cfg.cases), "seeds": list(params["train"]["seeds"]),
+               "workers": results, "wall_s": round(wall, 1)}
+    write_json(summary, root / "evaluation" / group / STUDY_FILE)
+    return summary
+
+
+#: Per observation mode: what the study ran and where its time went.
+STUDY_FILE = "study.json"
