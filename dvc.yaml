@@ -174,7 +174,7 @@ stages:
         - dvclive/study/${item}:
             cache: false
       metrics:
-        - metrics/study/${item}:    # <case>.json: the headline of each case (docs/metrics.md)
+        - metrics/${item}:          # <case>.json: the headline of each case (docs/metrics.md)
             cache: false
 
   report:

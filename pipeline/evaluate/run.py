@@ -105,12 +105,12 @@ def training_seeds(params: dict[str, Any], source: str | Path = "params.yaml") -
     return seeds
 
 
-def training_speed(root: Path, case: str, group: str = "") -> float | None:
-    """The training stage's last logged environment steps/s for ``case`` (``dvclive/[<group>/]<case>.json``,
+def training_speed(root: Path, case: str) -> float | None:
+    """The training stage's last logged environment steps/s for ``case`` (``dvclive/<case>.json``,
     key ``train.steps_per_s``, the median over seeds); None if it is not there."""
     import json
 
-    path = root / "dvclive" / group / f"{case}.json"
+    path = root / "dvclive" / f"{case}.json"
     try:
         value = json.loads(path.read_text())["train"]["steps_per_s"]
     except (OSError, ValueError, KeyError, TypeError):
@@ -316,12 +316,15 @@ def animation_frames(ep: Episode | None, sim: Any, cfg: EvaluateConfig) -> list[
         return []
 
 
-def write_outputs(ev: Evaluation, root: Path = Path("."), group: str = "") -> dict[str, Path]:
-    """Write the case's outputs atomically (module docstring; ``group``: a sub-directory of each
-    output directory, e.g. ``study/paper``); returns their paths."""
+def write_outputs(ev: Evaluation, root: Path = Path("."), group: str = "", metrics_group: str | None = None
+                  ) -> dict[str, Path]:
+    """Write the case's outputs atomically (module docstring); returns their paths. ``group``: a
+    sub-directory of each output directory (e.g. ``study/paper``); ``metrics_group``: the metrics'
+    own (default: ``group``)."""
     from pipeline.io import atomic_dir, write_json
 
-    paths = {"metrics": root / "metrics" / group / f"{ev.case}.json", "evaluation": root / "evaluation" / group / ev.case,
+    metrics_dir = root / "metrics" / (group if metrics_group is None else metrics_group)
+    paths = {"metrics": metrics_dir / f"{ev.case}.json", "evaluation": root / "evaluation" / group / ev.case,
              "plots": root / "plots" / group / ev.case}
     with atomic_dir(paths["evaluation"]) as tmp:
         tmp.chmod(0o755)

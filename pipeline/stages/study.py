@@ -5,7 +5,7 @@
 Reads ``processed/reference/<subject>.parquet`` and params.yaml; trains with the observation mode
 ``sim.env.observation.mode = <observation>`` in ``study.workers`` processes (``pipeline.study.run``)
 and writes ``models/study/<obs>/``, ``dvclive/study/<obs>/``, ``evaluation/study/<obs>/``,
-``metrics/study/<obs>/`` and ``plots/study/<obs>/``; prints each case's headline.
+``metrics/<obs>/`` and ``plots/study/<obs>/``; prints each case's headline.
 """
 
 from __future__ import annotations

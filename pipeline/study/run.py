@@ -11,7 +11,7 @@ project's output directories, in the sub-directory ``study/<observation>``:
 - ``dvclive/study/<obs>/<case>/seed_<s>/`` each member's training curves, ``<case>.json`` the last figures
 - ``evaluation/study/<obs>/<case>/``       summary.json, episodes.csv (as ``evaluation/<case>/``)
 - ``evaluation/study/<obs>/study.json``    the cases, the workers and where the time went
-- ``metrics/study/<obs>/<case>.json``      the headline figures (DVC metrics)
+- ``metrics/<obs>/<case>.json``            the headline figures (DVC metrics; short paths: a terminal row)
 - ``plots/study/<obs>/<case>/``            one episode's per-step series per controller
 
 A worker resumes an interrupted training from ``checkpoints/study/<obs>/<group>/``.
@@ -59,11 +59,12 @@ def _worker_init() -> None:
                         datefmt="%H:%M:%S")
 
 
-def train_and_evaluate(params: dict[str, Any], cases: list[str], root: Path, group: str, checkpoint_dir: Path,
-                       source: str = "params.yaml") -> dict[str, Any]:
-    """Train ``cases`` × ``train.seeds`` as one batch, write their models and curves, evaluate each
-    case; returns this worker's timings (s) and counts."""
-    from pipeline.evaluate.run import evaluate_case, training_speed, write_outputs
+def train_and_evaluate(params: dict[str, Any], cases: list[str], root: Path, group: str, metrics_group: str,
+                       checkpoint_dir: Path, source: str = "params.yaml") -> dict[str, Any]:
+    """Train ``cases`` × ``train.seeds`` as one batch, write their models and curves below ``group``
+    of each output directory (the metrics below ``metrics_group``), evaluate each case; returns this
+    worker's timings (s) and counts."""
+    from pipeline.evaluate.run import evaluate_case, write_outputs
     from pipeline.io import write_json
     from pipeline.sim.references import load_references
     from pipeline.stages.train import case_summary, write_models
@@ -85,8 +86,9 @@ def train_and_evaluate(params: dict[str, Any], cases: list[str], root: Path, gro
     for case in cases:
         ev = evaluate_case(case, params, root=root, models_dir=root / "models" / group, references=references,
                            source=source)
-        ev.training_steps_per_s = training_speed(root, case, group)
-        write_outputs(ev, root, group)
+        # one batch trains all of a worker's cases: its speed is in study.json, not per case
+        ev.training_steps_per_s = None
+        write_outputs(ev, root, group, metrics_group)
         log.info("%s %s: td7 %s", group, case, ev.compact_metrics().get("td7"))
     t2 = time.perf_counter()
     return {"cases": cases, "members": len(members), "train_s": round(t1 - t0, 1), "evaluate_s": round(t2 - t1, 1),
@@ -112,7 +114,7 @@ def run_study(params: dict[str, Any], observation: str, root: Path = Path("."),
     log.info("%s: %d cases × %d seeds in %d worker process(es): %s", group, len(cfg.cases),
              len(params["train"]["seeds"]), len(groups), ["+".join(g) for g in groups])
     t0 = time.perf_counter()
-    jobs = [(params, g, root, group, checkpoints / group / f"group_{i}_of_{len(groups)}", str(source))
+    jobs = [(params, g, root, group, observation, checkpoints / group / f"group_{i}_of_{len(groups)}", str(source))
             for i, g in enumerate(groups)]
     if len(groups) == 1:
         results = [train_and_evaluate(*jobs[0])]
@@ -120,8 +122,8 @@ def run_study(params: dict[str, Any], observation: str, root: Path = Path("."),
         with ProcessPoolExecutor(len(groups), mp_context=get_context("spawn"), initializer=_worker_init) as pool:
             results = list(pool.map(train_and_evaluate, *zip(*jobs)))
     wall = time.perf_counter() - t0
-    for sub in ("models", "dvclive", "evaluation", "metrics", "plots"):  # cases no longer in the study
-        base = root / sub / group
+    outputs = [root / sub / group for sub in ("models", "dvclive", "evaluation", "plots")] + [root / "metrics" / observation]
+    for base in outputs:  # cases no longer in the study
         for stale in base.glob("*") if base.is_dir() else []:
             name = stale.name.removesuffix(".json")
             if name not in cfg.cases and stale.name != STUDY_FILE:

@@ -252,7 +252,7 @@ def test_exp_run_study_trains_each_observation_mode_and_reports_every_case(repro
     for case in ("SFE", "SAA-EFE"):
         for obs in ("paper", "sensor"):
             assert f"| {case} | TD7, {obs} observation |" in text
-            assert (root / "metrics" / "study" / obs / f"{case}.json").is_file()
+            assert (root / "metrics" / obs / f"{case}.json").is_file()
     shown = reproduced.dvc("metrics", "show")
-    assert "metrics/study/sensor/SAA-EFE.json" in shown.output, shown
+    assert "metrics/sensor/SAA-EFE.json" in shown.output, shown
     print(f"\ndvc exp run (study, 2 cases × 2 modes): {result.seconds:.1f} s")

@@ -106,7 +106,7 @@ def test_study_writes_every_case_and_seed_of_each_mode(studied):
             for s in seeds:
                 config = yaml.safe_load((root / "models" / "study" / obs / case / f"seed_{s}" / "config.yaml").read_text())
                 assert config["case"] == case and config["sim"]["env"]["observation"]["mode"] == obs
-            headline = json.loads((root / "metrics" / "study" / obs / f"{case}.json").read_text())
+            headline = json.loads((root / "metrics" / obs / f"{case}.json").read_text())
             assert set(headline) == {"td7", "oracle", "classical"}
             assert (root / "plots" / "study" / obs / case / "td7.csv").is_file()
             assert (root / "dvclive" / "study" / obs / f"{case}.json").is_file()
@@ -116,7 +116,7 @@ def test_study_writes_every_case_and_seed_of_each_mode(studied):
 def test_baselines_are_paired_across_modes_and_the_trained_controllers_differ(studied):
     root, _ = studied
     for case in CASES:
-        paper, sensor = (json.loads((root / "metrics" / "study" / obs / f"{case}.json").read_text())
+        paper, sensor = (json.loads((root / "metrics" / obs / f"{case}.json").read_text())
                          for obs in ("paper", "sensor"))
         assert paper["oracle"] == sensor["oracle"] and paper["classical"] == sensor["classical"]
         assert paper["td7"]["red"] != sensor["td7"]["red"]
