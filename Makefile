@@ -12,7 +12,7 @@ export PYTHONUNBUFFERED = 1
 # dvc.yaml's commands call `python`: the virtual environment's.
 export PATH := $(CURDIR)/$(VENV)/bin:$(PATH)
 
-.PHONY: venv repro test bench bench-imu bench-env bench-agent params import-endrei clean-venv
+.PHONY: venv repro test bench bench-imu bench-env bench-reward bench-agent params import-endrei clean-venv
 
 venv: $(STAMP)
 
@@ -29,7 +29,7 @@ repro: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
-bench: bench-imu bench-env bench-agent
+bench: bench-imu bench-env bench-reward bench-agent
 
 bench-imu: $(STAMP)
 	$(BIN)/python -m bench.imu
@@ -37,6 +37,10 @@ bench-imu: $(STAMP)
 bench-env: $(STAMP)
 	$(BIN)/python -m bench.physics
 	$(BIN)/python -m bench.env
+
+# whether the reward pays the baselines for suppression, and the layout's suppression-deviation frontier
+bench-reward: $(STAMP)
+	$(BIN)/python -m bench.reward $(REWARD)
 
 # updates/s and controller latency, then a whole default-budget training run (a few minutes)
 bench-agent: $(STAMP)

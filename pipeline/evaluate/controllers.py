@@ -35,13 +35,15 @@ def model_path(models_dir: str | Path, case: str, seed: int, variant: str = "") 
 
 
 class TorchScriptController:
-    """A ``controller.pt`` (observation [N, obs_dim] → forces [N, 7] in N) as a Controller.
+    """A ``controller.pt`` (observation [N, obs_dim] → forces [N, n] in N) as a Controller.
 
-    ``obs_dim`` and ``f_max`` (N per actuator) are the environment's; a model that expects another
-    observation size or drives another number of actuators raises ModelError naming the file.
+    ``obs_dim``, ``f_max`` (N per actuator) and ``action`` (``sim.env.action``) are the
+    environment's; a model that expects another observation size, drives another number of
+    actuators or another kind of action raises ModelError naming the file. A joint-torque model
+    (meta ``action: torque``) outputs N·m per joint, handed to the environment as torque actions.
     """
 
-    def __init__(self, path: str | Path, obs_dim: int, f_max: np.ndarray):
+    def __init__(self, path: str | Path, obs_dim: int, f_max: np.ndarray, action: str = "force"):
         import warnings
 
         import torch
@@ -60,14 +62,20 @@ class TorchScriptController:
         if model_obs is not None and int(model_obs) != int(obs_dim):
             raise ModelError(self.path, f"model expects observations of size {model_obs}, the environment gives {obs_dim} "
                                         f"(observation mode {self.meta.get('obs_mode', '?')!r}; retrain or change sim config)")
+        model_action = self.meta.get("action", "force")
+        if model_action != action:
+            raise ModelError(self.path, f"model outputs {model_action} actions, the environment takes {action} actions "
+                                        f"(sim.env.action; retrain or change sim config)")
+        self.torque_scale = np.asarray(self.meta.get("torque_scale_Nm", []), dtype=np.float64)
         try:
             with torch.no_grad():
                 out = self.module(torch.zeros(1, int(obs_dim)))
         except Exception as exc:
             raise ModelError(self.path, f"model does not accept observations of size {obs_dim}: "
                                         f"{str(exc).splitlines()[0]}") from None
-        if tuple(out.shape) != (1, self.f_max.size):
-            raise ModelError(self.path, f"model outputs shape {tuple(out.shape)[1:]}, expected ({self.f_max.size},) forces")
+        width, what = (self.torque_scale.size, "joint torques") if action == "torque" else (self.f_max.size, "forces")
+        if tuple(out.shape) != (1, width):
+            raise ModelError(self.path, f"model outputs shape {tuple(out.shape)[1:]}, expected ({width},) {what}")
         model_fmax = self.meta.get("f_max_N")
         if model_fmax is not None and not np.allclose(model_fmax, self.f_max):
             raise ModelError(self.path, f"model's actuator limits {model_fmax} N differ from the environment's {self.f_max.tolist()} N")
@@ -78,5 +86,8 @@ class TorchScriptController:
 
     def act(self, obs: np.ndarray, env: Any = None) -> np.ndarray:
         with self._torch.no_grad():
-            forces = self.module(self._torch.as_tensor(np.asarray(obs, dtype=np.float32))).numpy()
-        return np.clip(2.0 * forces / self.f_max - 1.0, -1.0, 1.0)
+            out = self.module(self._torch.as_tensor(np.asarray(obs, dtype=np.float32))).numpy()
+        if self.torque_scale.size:  # N·m → torque actions (0 off the tremor axes, where the scale is 0)
+            scale = np.where(self.torque_scale > 0, self.torque_scale, 1.0)
+            return np.clip(out / scale, -1.0, 1.0)
+        return np.clip(2.0 * out / self.f_max - 1.0, -1.0, 1.0)

@@ -19,7 +19,8 @@ IGNORED_PREFIXES = ("hydra.",)
 @dataclasses.dataclass
 class Provenance:
     layout: str  # sim.exo.name: the actuator layout
-    observation: str  # sim.env.observation.mode
+    observation: str  # sim.env.observation.mode, or the study's modes where only the study trains
+    action: str  # sim.env.action and the reward's sim.env.drift
     agent: str  # the conf/agent preset the agent settings equal, or the closest one and how many differ
     budget: str  # training steps per seed, environment copies, evaluation episodes
     reward: dict[str, Any]  # sim.env.reward
@@ -75,11 +76,18 @@ def git_revision(root: Path) -> str:
 def describe(params: Mapping[str, Any], root: Path = Path("."), conf_dir: Path = CONF_DIR) -> Provenance:
     """The ``Provenance`` of a run with ``params`` (the whole params.yaml) in checkout ``root``."""
     sim, train, evaluate = params.get("sim", {}), params.get("train", {}), params.get("evaluate", {})
+    env = sim.get("env", {})
+    observation = str(env.get("observation", {}).get("mode", "?"))
+    study_modes = list(params.get("study", {}).get("observations") or [])
+    if study_modes:  # the study trains in each of its modes; the per-case stages (if any) in sim's
+        observation = (f"{', '.join(study_modes)} (study)" if not params.get("cases")
+                       else f"{observation} (per-case stages); {', '.join(study_modes)} (study)")
     budget = (f"{train.get('steps')} environment steps per seed over {train.get('num_envs')} environment copies; "
               f"evaluation {evaluate.get('episodes_per_recording')} episode(s) per reference recording")
     return Provenance(
         layout=str(sim.get("exo", {}).get("name", "?")),
-        observation=str(sim.get("env", {}).get("observation", {}).get("mode", "?")),
+        observation=observation,
+        action=f"{env.get('action', 'force')} actions, {env.get('drift', 'torque')} drift",
         agent=agent_preset(params.get("agent", {}), conf_dir),
         budget=budget,
         reward=dict(sim.get("env", {}).get("reward", {})),
@@ -101,7 +109,7 @@ def markdown_lines(p: Provenance) -> list[str]:
     reward = ", ".join(f"{k} {v}" for k, v in p.reward.items())
     lines = [
         "## Configuration", "",
-        f"- actuator layout: **{p.layout}**; observation: **{p.observation}**; agent: **{p.agent}**",
+        f"- actuator layout: **{p.layout}**; observation: **{p.observation}**; {p.action}; agent: **{p.agent}**",
         f"- budget: {p.budget}",
         f"- training seeds: {p.seeds}",
         f"- reward weights: {reward}",

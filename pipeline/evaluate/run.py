@@ -24,6 +24,7 @@ across seeds × episodes, one episode's per-step series, optional animation fram
 from __future__ import annotations
 
 import dataclasses
+import json
 import logging
 from collections.abc import Sequence
 from pathlib import Path
@@ -130,13 +131,16 @@ def reference_files(params: dict[str, Any], root: Path, source: str | Path) -> l
 
 def sim_for(controller: str, sim: Any) -> Any:
     """The typed ``sim`` config (``pipeline.sim.vector_env.SimParts``) for a controller's environment:
-    recording i in env i; the classical controller reads only the sensor observation. Physics,
+    recording i in env i; the baselines command cable forces (``action: force``), the classical
+    controller reads only the sensor observation. Physics,
     randomisation and seeds are unchanged, so the episodes stay paired. ``sim``: the params.yaml
     section (parsed here) or SimParts (parsed once, reused: parsing costs ~1 s)."""
     from pipeline.sim.vector_env import sim_parts
 
     parts = sim_parts(sim)
     env = dataclasses.replace(parts.env, assignment="fixed")
+    if controller not in TRAINED_CONTROLLERS:  # the baselines command cable forces
+        env = dataclasses.replace(env, action="force")
     if controller == "classical":
         env = dataclasses.replace(env, observation=dataclasses.replace(env.observation, mode="sensor"))
     return dataclasses.replace(parts, env=env)
@@ -155,7 +159,7 @@ def build_controller(name: str, env: Any, case: str, models_dir: Path, train_see
 
         assert train_seed is not None, "the trained controller needs its training seed"
         path = model_path(models_dir, case, train_seed, TRAINED_CONTROLLERS[name])
-        ctrl = TorchScriptController(path, int(env.single_observation_space.shape[0]), env.f_max)
+        ctrl = TorchScriptController(path, int(env.single_observation_space.shape[0]), env.f_max, env.config.action)
         trained_case = ctrl.meta.get("case")
         if trained_case is not None and trained_case != case:
             raise ModelError(ctrl.path, f"model was trained for case {trained_case!r}, not {case!r}")
@@ -328,7 +332,7 @@ def write_outputs(ev: Evaluation, root: Path = Path("."), group: str = "", metri
              "plots": root / "plots" / group / ev.case}
     with atomic_dir(paths["evaluation"]) as tmp:
         tmp.chmod(0o755)
-        ev.rows.to_csv(tmp / "episodes.csv", index=False, float_format="%.6g")
+        ev.rows.to_csv(tmp / EPISODES_FILE, index=False, float_format="%.6g")
         write_json(jsonable(ev.metrics_json()), tmp / SUMMARY_FILE)
         j = ev.axes.split("-")[0]
         first = next(iter(ev.series.values()))
@@ -350,6 +354,23 @@ def write_outputs(ev: Evaluation, root: Path = Path("."), group: str = "", metri
 
 #: The full results of one case, inside ``evaluation/<case>/``.
 SUMMARY_FILE = "summary.json"
+EPISODES_FILE = "episodes.csv"
+
+
+def read_evaluation(case_dir: Path, missing: str = "the case was not evaluated") -> tuple[dict[str, Any], pd.DataFrame]:
+    """The summary and the episode table ``write_outputs`` left in ``case_dir``; a DataError naming
+    the file (``missing``: what its absence means) where one is absent or not valid JSON."""
+    from pipeline.errors import DataError
+
+    summary_file, episodes_file = case_dir / SUMMARY_FILE, case_dir / EPISODES_FILE
+    for f in (summary_file, episodes_file):
+        if not f.is_file():
+            raise DataError(f, f"not found: {missing}")
+    try:
+        summary = json.loads(summary_file.read_text())
+    except json.JSONDecodeError as exc:
+        raise DataError(summary_file, f"not valid JSON: {exc}") from None
+    return summary, pd.read_csv(episodes_file)
 
 
 def jsonable(x: Any) -> Any:

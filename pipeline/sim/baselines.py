@@ -43,63 +43,17 @@ from typing import Any, Protocol
 import numpy as np
 
 from pipeline.arm import MEASURED_JOINTS, N_JOINTS
+from pipeline.sim.allocation import allocate_forces, forces_to_actions
 from pipeline.sim.observation import ANGLE_SCALE, RATE_SCALE
 
 _N_MEAS = len(MEASURED_JOINTS)
+__all__ = ["CONTROLLERS", "Controller", "allocate_forces", "forces_to_actions", "make_controller"]
 
 
 class Controller(Protocol):
     def reset(self, num_envs: int, seed: int | None = None) -> None: ...
 
     def act(self, obs: np.ndarray, env: Any) -> np.ndarray: ...
-
-
-def forces_to_actions(forces: np.ndarray, f_max: np.ndarray) -> np.ndarray:
-    """Actions ∈ [−1, 1] that command ``forces`` [N, n] N."""
-    return np.clip(2.0 * forces / f_max - 1.0, -1.0, 1.0).astype(np.float32)
-
-
-def allocate_forces(
-    matrix: np.ndarray,
-    target: np.ndarray,
-    mask: np.ndarray,
-    f_max: np.ndarray,
-    off_axis_weight: float = 0.3,
-    effort_weight: float = 1e-4,
-    iterations: int = 100,
-    extra: tuple[np.ndarray, np.ndarray] | None = None,
-) -> np.ndarray:
-    """Forces F [N, n] in [0, F_max] minimising Σ_A (M·F − target)² + λ Σ_U (M·F)² + μ Σ (F/F_max)²
-    (+ ‖E·F − e‖² with ``extra`` = (E [N, r, n], e [N, r]), further least-squares rows).
-
-    ``matrix`` M [N, 7, n] N·m/N (precision folded in), ``target`` [N, 7] N·m (only its tremor axes
-    count), ``mask`` [N, 7] or [7] bool tremor axes. Batched FISTA (accelerated projected gradient)
-    on the Jacobi-scaled v = u·√diag(H), u = F/F_max ∈ [0, 1]ⁿ.
-    """
-    n = matrix.shape[0]
-    m = np.broadcast_to(mask, (n, N_JOINTS))
-    w = np.where(m, 1.0, off_axis_weight)  # [N, 7]
-    a = matrix * f_max  # [N, 7, n]: torque per unit u
-    aw = a * w[:, :, None]
-    h = np.swapaxes(a, 1, 2) @ aw + effort_weight * np.eye(a.shape[2])  # [N, n, n]
-    g = (np.swapaxes(aw, 1, 2) @ (target * m)[:, :, None])[:, :, 0]
-    if extra is not None:
-        e_mat = extra[0] * f_max  # [N, r, n] per unit u
-        h = h + np.swapaxes(e_mat, 1, 2) @ e_mat
-        g = g + (np.swapaxes(e_mat, 1, 2) @ extra[1][:, :, None])[:, :, 0]
-    d = 1.0 / np.sqrt(np.einsum("nii->ni", h))  # Jacobi scaling: u = d·v
-    h = h * d[:, :, None] * d[:, None, :]
-    g = g * d
-    upper = 1.0 / d
-    step = 1.0 / np.linalg.eigvalsh(h)[:, -1:]  # [N, 1]
-    v = y = np.zeros_like(g)
-    t = 1.0
-    for _ in range(iterations):
-        v_new = np.clip(y - step * ((h @ y[:, :, None])[:, :, 0] - g), 0.0, upper)
-        t_new = 0.5 * (1.0 + np.sqrt(1.0 + 4.0 * t * t))
-        y = v_new + ((t - 1.0) / t_new) * (v_new - v)
-        v, t = v_new, t_new
-    return v * d * f_max
 
 
 class NoneController:

@@ -16,6 +16,9 @@ d [N, 7] (rad, r_drift). The residual on an axis is
 | r_unwanted | exp(−Σ_U abs(τ_x,i)/s_u) − 1 ∈ (−1, 0] | eq. 17: exp(−Σ_U r_i/((F_e+F_s)/2)) | eq. 17 divides N·m by N and pays 1 for doing nothing; ours uses a torque scale s_u = ``unwanted_scale`` N·m and is 0 for no interference |
 | r_drift | exp(−Σ_j (d_j/d_0)²) − 1 ∈ (−1, 0], d = K⁻¹·s | none | the paper's terms pay only per-step cancellation; cables pull only, so cancelling a large tremor saturates asymmetrically and leaves a slow (DC) torque that drags the arm off its voluntary path (EFE K ≈ 8.7 N·m/rad, FPS K ≈ 0.76). s is the exoskeleton torque low-passed by the environment (first order, ``slow_torque_hz``, observed as the ``slow_torque`` block, so the term is Markov in the observation), K the nominal stiffness, d the static deviation s would hold (rad); d_0 = ``drift_scale_deg``. 0 without force |
 
+With ``sim.env.drift: deviation`` d is instead v, the arm's low-passed deviation from its voluntary
+path (``pipeline.sim.vector_env``): the term then pays no penalty for a cancellation that holds the
+arm on its path, and zero force pays for the free arm's own slow deviation (a return below 0).
 r_drift is ours (weight 0 in ``RewardConfig.paper()``). F_e, F_s: the elbow and shoulder actuator limits (the largest of each), as in the paper. Every term
 is 0 when the exoskeleton does nothing, so a zero-force policy earns a return of exactly 0 and
 anything above 0 is suppression paid for by effort, jerk and interference. The paper also weights

@@ -23,12 +23,28 @@ pose at step k is ``q_ref[k] + q``, joint order ``pipeline.arm.JOINTS``, rad)::
     x      ← Ad·x + Bd·τ            twin: x_free ← Ad·x_free + Bd·τ_tremor[k]
     s      ← α·s + (1 − α)·τ_exo,   α = exp(−2π·slow_torque_hz·dt)   (slow torque, 0 at reset)
     d      = K⁻¹·s                                                (rad, the drift it would hold; K nominal)
+    v      ← α·v + (1 − α)·q                                      (rad, the slow deviation itself, 0 at reset)
 
 with x = [q, q̇] carried across steps (exact ZOH, ``pipeline.sim.anatomy``). x, s and d come from one
 linear map of [x; s; τ_tremor; τ_exo] (``_phi_t``), the low-pass being part of the discrete-time system. The twin is the same
 episode without the exoskeleton (deviation_free, hand_pos_free in info). An episode ends
 ``truncated`` at its recording's end; ``terminated`` only if the deviation diverges (non-finite or
 beyond ``max_deviation_deg``).
+
+The reward's drift term (``pipeline.sim.reward``) penalises ``sim.env.drift``: ``torque`` — d, the
+static deviation the low-passed exoskeleton torque would hold (what the exoskeleton's torque alone
+implies, leaking a fifth of a 5 Hz cancelling torque through the 1 Hz low-pass); ``deviation``
+(ours) — v, the low-passed deviation of the arm from its voluntary path, the quantity the
+evaluation's voluntary deviation measures, 0 for a perfect cancellation that does not drift.
+The ``slow_torque`` observation block holds d in either case: what the device computes from its own
+forces (it cannot know its deviation from the voluntary path), and which answers within the step
+to a constant torque.
+
+Actions (``sim.env.action``): ``force`` (the paper's) — a ∈ [−1, 1]ⁿ, one per cable, as above;
+``torque`` (ours) — a ∈ [−1, 1]⁷ are joint torques a_j·(max tremor torque_j) N·m wanted on the
+tremor axes (the other components are ignored), which the device turns into cable forces by the
+bounded least squares the baselines use, with its nominal geometry (``force_actions``): the policy
+learns *what* torque to apply, not how seven pull-only cables on a coupled arm produce it.
 
 Autoreset (``autoreset_mode``, gymnasium's modes; ``metadata["autoreset_mode"]`` says which):
 
@@ -92,6 +108,7 @@ from gymnasium.vector.utils import batch_space
 from pipeline.arm import MEASURED_JOINTS, N_JOINTS, SHOULDER_CENTRE
 from pipeline.config import PARAMS_FILE, typed
 from pipeline.errors import ConfigError
+from pipeline.sim.allocation import allocate_forces, forces_to_actions
 from pipeline.sim.anatomy import JointDynamics
 from pipeline.sim.exo import CableExo
 from pipeline.sim.kinematics import FOREARM_BODIES
@@ -112,6 +129,8 @@ from pipeline.sim.reward import TERMS, Reward, RewardConfig
 from pipeline.sim.tremor import TremorGenerator, axis_mask, load_patient_tremor, resolve_case
 
 ASSIGNMENTS = ("random", "cyclic", "fixed")
+ACTIONS = ("force", "torque")
+DRIFTS = ("torque", "deviation")
 _N_MEAS = len(MEASURED_JOINTS)
 
 
@@ -123,6 +142,9 @@ class EnvConfig:
     assignment: str = "random"  # random | cyclic | fixed (module docstring)
     max_deviation_deg: float = 360.0  # |q| beyond this (or non-finite) ends the episode as terminated: a guard
     slow_torque_hz: float = 1.0  # cutoff of the low-passed exoskeleton torque (reward drift, obs slow_torque)
+    drift: str = "torque"  # the reward's drift: torque (d = K⁻¹·s) | deviation (d = v, the slow deviation; docstring)
+    action: str = "force"  # force: cable forces (the paper's) | torque: joint torques, allocated (module docstring)
+    allocation_iterations: int = 30  # projected-gradient iterations of the torque action's allocation
     observation: ObservationConfig = field(default_factory=ObservationConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
 
@@ -132,6 +154,12 @@ class EnvConfig:
         axis_mask(self.tremor_axes)
         if self.slow_torque_hz <= 0:
             raise ValueError("env.slow_torque_hz must be > 0")
+        if self.drift not in DRIFTS:
+            raise ValueError(f"env.drift must be one of {DRIFTS}, got {self.drift!r}")
+        if self.action not in ACTIONS:
+            raise ValueError(f"env.action must be one of {ACTIONS}, got {self.action!r}")
+        if self.allocation_iterations < 1:
+            raise ValueError("env.allocation_iterations must be >= 1")
 
 
 @dataclass
@@ -276,7 +304,8 @@ class TremorExoVectorEnv(VectorEnv):
         n, nc = self.num_envs, self.n_cables
         self.obs_buffer = ObservationBuffer(cfg.observation, n, self.exo.names)
         self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, (self.obs_buffer.dim,), np.float32)
-        self.single_action_space = gym.spaces.Box(-1.0, 1.0, (nc,), np.float32)
+        self.torque_actions = cfg.action == "torque"
+        self.single_action_space = gym.spaces.Box(-1.0, 1.0, (N_JOINTS if self.torque_actions else nc,), np.float32)
         self.observation_space = batch_space(self.single_observation_space, n)
         self.action_space = batch_space(self.single_action_space, n)
         self._sensor = cfg.observation.mode == "sensor"
@@ -304,7 +333,8 @@ class TremorExoVectorEnv(VectorEnv):
         self._mask_b = np.broadcast_to(self.tremor_mask, (n, N_JOINTS))
         self._episode_info: dict[str, np.ndarray] = {}  # per-episode info entries (reset_envs)
         self._scratch = {"pts": np.zeros((n, 4, 3)),
-                         "meas": np.zeros((n, _N_MEAS)), "row": np.zeros(n, dtype=np.int64)}
+                         "meas": np.zeros((n, _N_MEAS)), "row": np.zeros(n, dtype=np.int64),
+                         "q": np.zeros((n, N_JOINTS))}
         self._c = _StepConstants(n, self.f_max, self.max_tremor_torque, self._cable_zero, self.max_deviation)
         # [x; s; d]_new = Φ·[x; s; τ_tremor; τ_exo]: rows 0:14 [Ad | 0 | Bd | Bd] (per episode), 14:21
         # the low-pass of τ_exo into s (N·m), 21:28 d = K⁻¹·s_new (rad, nominal K). Stored as Φᵀ
@@ -318,6 +348,8 @@ class TremorExoVectorEnv(VectorEnv):
         self._phi_t[:, :, 21:28] = (self.compliance @ low_pass).T
         self._set_phi(self._arange)
         self._slow_obs = "slow_torque" in self.obs_buffer.blocks
+        self._drift_deviation = cfg.drift == "deviation"
+        self._slow_q = np.zeros((n, N_JOINTS))  # v: the low-passed deviation (rad)
         self._renderer = None
         self._renderer_shifts = None
 
@@ -398,6 +430,7 @@ class TremorExoVectorEnv(VectorEnv):
         self._set_phi(ids)
         self._exo_batch.set_shifts(np.concatenate([ids, ids + self.num_envs]), np.concatenate([self._shifts[ids]] * 2))
         self._z[ids] = 0.0
+        self._slow_q[ids] = 0.0
         self._k[ids] = 0
         self._f1, self._f2 = self._f1.copy(), self._f2.copy()  # the last step's info["forces"] is _f1: not in place
         self._f1[ids] = 0.0
@@ -440,9 +473,30 @@ class TremorExoVectorEnv(VectorEnv):
 
     # -------------------------------------------------------------------------------------- step
     def forces(self, actions: np.ndarray) -> np.ndarray:
-        """Commanded forces [N, n] N from actions in [−1, 1] (clipped)."""
+        """Commanded forces [N, n] N from actions in [−1, 1] (clipped; torque actions allocated)."""
+        if self.torque_actions:
+            actions = self.force_actions(actions)
         u = (np.asarray(actions, dtype=float) + 1.0) * 0.5
         return np.minimum(np.maximum(u, 0.0, out=u), 1.0, out=u) * self.f_max
+
+    def force_actions(self, torque_actions: np.ndarray) -> np.ndarray:
+        """Cable-force actions [N, n] ∈ [−1, 1] for joint-torque actions [N, 7] ∈ [−1, 1] (``action: torque``).
+
+        The commanded torque is τ_j = a_j · (max tremor torque of joint j) N·m on the tremor axes; the
+        forces are its bounded least-squares allocation (``pipeline.sim.allocation``) with the
+        *nominal* cable geometry (the shifts and actuator precision are unknown to the device) at
+        the pose the device knows: the true pose in paper mode (its joint positions are observed),
+        the measured angles of the five measured joints in sensor mode (the wrist at 0).
+        """
+        target = np.clip(np.asarray(torque_actions, dtype=float), -1.0, 1.0) * self.max_tremor_torque
+        q = np.zeros((self.num_envs, N_JOINTS))
+        if self._sensor:
+            q[:, :_N_MEAS] = self.obs_buffer.view(self.obs_buffer.data, "angle")[:, 0] * ANGLE_SCALE
+        else:
+            q[:] = self._q_ref[self._start + self._k] + self._z[:, 0, :N_JOINTS]
+        f = allocate_forces(self.exo.torque_matrix(q), target, self.tremor_mask, self.f_max,
+                            iterations=self.config.allocation_iterations)
+        return forces_to_actions(f, self.f_max)
 
     def step(self, actions: np.ndarray):
         mode = self.autoreset_mode
@@ -490,6 +544,8 @@ class TremorExoVectorEnv(VectorEnv):
         (``_StepConstants``), since numpy's per-call overhead dominates at N = 1.
         """
         n, k, c, tmp = self.num_envs, self._k, self._c, self._scratch
+        if self.torque_actions:
+            actions = self.force_actions(actions)
         f = np.maximum(actions, c.minus_one)  # delivered forces (a + 1)/2 · F_max · precision, a clipped to [−1, 1]
         np.minimum(f, c.one, out=f)
         np.multiply(np.add(f, c.one, out=f), self._half_force, out=f)
@@ -511,14 +567,18 @@ class TremorExoVectorEnv(VectorEnv):
         matrix, lengths, joints = self._exo_batch.step(q2)
         self._matrix = matrix[:n]
 
-        drift = state[:, 0, 21:]  # d = K⁻¹·s (rad)
+        slow = drift = state[:, 0, 21:]  # d = K⁻¹·s (rad)
+        if self._drift_deviation:  # v ← α·v + (1 − α)·q
+            v = self._slow_q
+            np.add(np.multiply(v, self.slow_alpha, out=v), np.multiply(x, 1.0 - self.slow_alpha, out=tmp["q"]), out=v)
+            drift = v
         reward, terms = self.reward_fn.compute(tau_t, tau_exo, self.tremor_mask, f, self._f1, self._f2, drift)
         self._f2, self._f1 = self._f1, f
 
         ob = self.obs_buffer
         np.divide(f, c.f_max, out=ob.slot("force"))
         if self._slow_obs:
-            np.divide(drift, c.slow_scale, out=ob.slot("slow_torque"))
+            np.divide(slow, c.slow_scale, out=ob.slot("slow_torque"))
         if self._sensor:
             noise = self._noise[self._arange, k]
             a = np.add(q_ref[:, :_N_MEAS], x[:, :_N_MEAS], out=tmp["meas"])

@@ -15,7 +15,6 @@ takes it from a sweep's job directories instead (the study run on a cluster, one
 from __future__ import annotations
 
 import argparse
-import json
 import shutil
 import sys
 from pathlib import Path
@@ -23,24 +22,16 @@ from pathlib import Path
 import pandas as pd
 
 from pipeline.config import load_params, section
-from pipeline.errors import DataError
 from pipeline.stages._cli import parser, run
 
 
 def _read_case(root: Path, case: str) -> tuple[dict, pd.DataFrame, dict[str, pd.DataFrame]]:
-    from pipeline.evaluate.run import SUMMARY_FILE
+    from pipeline.evaluate.run import read_evaluation
 
-    metrics_file = root / "evaluation" / case / SUMMARY_FILE
-    episodes_file = root / "evaluation" / case / "episodes.csv"
-    for f in (metrics_file, episodes_file):
-        if not f.exists():
-            raise DataError(f, f"not found: case {case!r} was not evaluated (run `dvc repro evaluate@{case}`)")
-    try:
-        metrics = json.loads(metrics_file.read_text())
-    except json.JSONDecodeError as exc:
-        raise DataError(metrics_file, f"not valid JSON: {exc}") from None
+    metrics, episodes = read_evaluation(root / "evaluation" / case,
+                                        f"case {case!r} was not evaluated (run `dvc repro evaluate@{case}`)")
     series = {p.stem: pd.read_csv(p) for p in sorted((root / "plots" / case).glob("*.csv"))}
-    return metrics, pd.read_csv(episodes_file), series
+    return metrics, episodes, series
 
 
 def _training_curves(root: Path, cases: list[str], out: Path, case_axes: dict[str, str] | None = None) -> str:

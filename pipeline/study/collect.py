@@ -37,21 +37,14 @@ class Variant:
 
     def add(self, case_dir: Path) -> None:
         """Add the case evaluated in ``case_dir`` (``summary.json`` and ``episodes.csv``)."""
-        from pipeline.evaluate.run import SUMMARY_FILE
+        from pipeline.evaluate.run import SUMMARY_FILE, read_evaluation
 
-        summary_file, episodes_file = case_dir / SUMMARY_FILE, case_dir / "episodes.csv"
-        for f in (summary_file, episodes_file):
-            if not f.is_file():
-                raise DataError(f, "not found: the case was not evaluated")
-        try:
-            summary = json.loads(summary_file.read_text())
-        except json.JSONDecodeError as exc:
-            raise DataError(summary_file, f"not valid JSON: {exc}") from None
+        summary, episodes = read_evaluation(case_dir)
         case = summary.get("case", case_dir.name)
         if case in self.metrics:
-            raise DataError(summary_file, f"case {case!r} of observation mode {self.observation!r} evaluated twice")
+            raise DataError(case_dir / SUMMARY_FILE, f"case {case!r} of observation mode {self.observation!r} evaluated twice")
         self.metrics[case] = summary
-        self.episodes.append(pd.read_csv(episodes_file))
+        self.episodes.append(episodes)
 
 
 def study_variants(root: Path, observations: Sequence[str], cases: Sequence[str]) -> dict[str, Variant]:

@@ -8,9 +8,14 @@ normalisation and the action mapping of the environment::
     a  = actor(x, zs)                             # in [-1, 1] per actuator
     F  = clamp((a + 1) / 2 * f_max, 0, f_max)     # N, per actuator
 
+A policy trained with joint-torque actions (``sim.env.action: torque``) outputs instead the joint
+torques it wants, τ = clamp(a, −1, 1) · torque_scale (N·m per joint, [SFE … WRUD], 0 off the tremor
+axes), which the device allocates to its cables (``pipeline.sim.allocation``, as the environment's
+``force_actions`` does); ``meta.json``'s ``action`` says which.
+
 It needs nothing but ``torch`` (``torch.jit.load(path)``), takes ``[obs_dim]`` or ``[batch, obs_dim]``
-float32 and returns forces of the same leading shape. ``extra_files['meta.json']`` describes it
-(observation size and mode, actuator limits, case).
+float32 and returns forces (or torques) of the same leading shape. ``extra_files['meta.json']``
+describes it (observation size and mode, actuator limits, action, case).
 """
 
 from __future__ import annotations
@@ -33,10 +38,14 @@ class Controller(nn.Module):
     """Encoder + actor + observation normalisation + action-to-force mapping (see module doc)."""
 
     def __init__(self, encoder: nn.Module, actor: nn.Module, f_max: np.ndarray,
-                 obs_offset: np.ndarray | None = None, obs_scale: np.ndarray | None = None):
+                 obs_offset: np.ndarray | None = None, obs_scale: np.ndarray | None = None,
+                 torque_scale: np.ndarray | None = None):
         super().__init__()
         self.encoder = encoder
         self.actor = actor
+        self.torque_output = torque_scale is not None  # joint-torque actions: outputs N·m, not N
+        self.register_buffer("torque_scale", torch.zeros(1) if torque_scale is None
+                             else torch.as_tensor(np.asarray(torque_scale, dtype=np.float32)))
         f_max_t = torch.as_tensor(np.asarray(f_max, dtype=np.float32))
         n_obs = None if obs_offset is None else len(obs_offset)
         self.register_buffer("f_max", f_max_t)
@@ -52,6 +61,9 @@ class Controller(nn.Module):
             x = x.unsqueeze(0)
         zs = self.encoder(x)
         action = self.actor(x, zs)
+        if self.torque_output:
+            torques = torch.clamp(action, -1.0, 1.0) * self.torque_scale
+            return torques.squeeze(0) if single else torques
         forces = torch.clamp((action + 1.0) * 0.5 * self.f_max, min=torch.zeros_like(self.f_max), max=self.f_max)
         return forces.squeeze(0) if single else forces
 
@@ -108,7 +120,9 @@ def write_model_dir(path: str | Path, modules: dict[str, nn.Module], env: Any, r
     base = env.unwrapped if hasattr(env, "unwrapped") else env
     f_max = np.asarray(base.f_max, dtype=np.float64)
     obs_dim = int(base.single_observation_space.shape[0])
-    controller = Controller(modules["encoder"], modules["actor"], f_max)
+    torque = bool(getattr(base, "torque_actions", False))
+    torque_scale = np.asarray(base.max_tremor_torque) * base.tremor_mask if torque else None
+    controller = Controller(modules["encoder"], modules["actor"], f_max, torque_scale=torque_scale)
     obs_cfg = getattr(getattr(base, "config", None), "observation", None)
     meta = {
         "case": resolved.get("case"),
@@ -119,8 +133,12 @@ def write_model_dir(path: str | Path, modules: dict[str, nn.Module], env: Any, r
         "actuators": list(getattr(base.exo, "names", [])) if hasattr(base, "exo") else None,
         "rate_hz": 1.0 / float(base.dt) if hasattr(base, "dt") else None,
         "input": "observation as the environment returns it (normalised), [obs_dim] or [batch, obs_dim] float32",
-        "output": "cable forces, N, clamped to [0, f_max_N]",
+        "action": "torque" if torque else "force",
+        "output": ("joint torques wanted on the tremor axes, N·m, [SFE, SAA, SEIR, EFE, FPS, WFE, WRUD], to be "
+                   "allocated to the cables" if torque else "cable forces, N, clamped to [0, f_max_N]"),
     }
+    if torque:
+        meta["torque_scale_Nm"] = torque_scale.tolist()
     path = Path(path)
     with atomic_dir(path) as tmp:
         torch.save(modules["actor"].state_dict(), tmp / ACTOR_FILE)

@@ -48,3 +48,13 @@ def test_git_revision_names_the_commit_and_uncommitted_changes(tmp_path):
     assert len(rev) >= 7 and "uncommitted" not in rev
     (tmp_path / "a.txt").write_text("2")
     assert provenance.git_revision(tmp_path) == f"{rev} (with uncommitted changes)"
+
+
+def test_the_study_header_names_the_study_modes_and_the_action(tmp_path):
+    study = provenance.describe(compose(["experiment=study"]), tmp_path)
+    assert study.observation == "paper, sensor (study)"
+    assert study.action == "force actions, torque drift"
+    both = compose(["study.observations=[sensor]", "sim.env.action=torque"])
+    described = provenance.describe(both, tmp_path)
+    assert described.observation == "paper (per-case stages); sensor (study)"
+    assert "torque actions, torque drift" in "\n".join(provenance.markdown_lines(described))

@@ -111,3 +111,38 @@ def test_experiment_paper_evaluates_100_episodes_on_all_15_cases():
     params = compose(["experiment=paper"])
     assert typed(EvaluateConfig, params["evaluate"]).episodes_per_recording == 100
     assert len(params["cases"]) == 15
+
+
+def _with_torque_actions(sim):
+    import dataclasses
+
+    return dataclasses.replace(sim, env=dataclasses.replace(sim.env, action="torque"))
+
+
+def test_a_joint_torque_model_outputs_torques_and_is_refused_by_a_force_env(tmp_path, references, sim):
+    import torch
+
+    from pipeline.evaluate.dummy import _Actor, _Encoder
+    from pipeline.sim.vector_env import make_vector_env
+
+    torque_sim = _with_torque_actions(sim)
+    env = make_vector_env(references, torque_sim, case="EFE")
+    obs_dim = env.single_observation_space.shape[0]
+    from pipeline.train.export import write_model_dir
+
+    out = write_model_dir(tmp_path / "EFE" / "seed_0", {"encoder": _Encoder(obs_dim, 8), "actor": _Actor(obs_dim, 8, 7)},
+                          env, {"case": "EFE", "axes": "EFE"})
+    ctrl = TorchScriptController(out / "controller.pt", obs_dim, env.f_max, "torque")
+    assert ctrl.meta["action"] == "torque" and ctrl.meta["torque_scale_Nm"] == [0, 0, 0, 5.0, 0, 0, 0]
+    obs, _ = env.reset(seed=1)
+    torques = ctrl.module(torch.as_tensor(obs)).numpy()
+    assert np.all(torques[:, [0, 1, 2, 4, 5, 6]] == 0) and np.all(np.abs(torques[:, 3]) <= 5.0)
+    np.testing.assert_allclose(ctrl.act(obs, env)[:, 3], torques[:, 3] / 5.0, rtol=1e-6)
+    with pytest.raises(ModelError, match="outputs torque actions, the environment takes force actions"):
+        TorchScriptController(out / "controller.pt", obs_dim, env.f_max, "force")
+
+
+def test_the_baselines_command_forces_beside_a_joint_torque_policy(sim):
+    torque_sim = _with_torque_actions(sim)
+    assert sim_for("td7", torque_sim).env.action == "torque"
+    assert {sim_for(name, torque_sim).env.action for name in ("none", "oracle", "classical")} == {"force"}

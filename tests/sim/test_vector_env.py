@@ -266,3 +266,53 @@ def test_slow_torque_block_is_the_low_passed_past_exo_torque(refs):
         obs, _, _, truncated, info = env.step(np.ones((2, 7), np.float32))
     assert truncated.all() and np.all(view(obs) == 0.0) and np.all(view(info["final_obs"]) != 0.0)
     assert "slow_torque" not in make_vector_env(refs, {"env": {"observation": vars(ObservationConfig.paper())}}, 1).obs_buffer.blocks
+
+
+def test_joint_torque_actions_are_allocated_to_the_cables_on_the_tremor_axes(refs):
+    for mode in ("paper", "sensor"):
+        env = make_vector_env(refs, {"env": {"action": "torque", "observation": {"mode": mode}}}, 4, case="EFE")
+        assert env.single_action_space.shape == (7,)
+        env.reset(seed=0)
+        assert np.all(env.forces(np.zeros((4, 7), np.float32)) < 1e-6)  # no torque wanted: no force
+        flex, ext = np.zeros((4, 7), np.float32), np.zeros((4, 7), np.float32)
+        flex[:, EFE], ext[:, EFE] = 0.25, -0.25
+        m = env.exo.torque_matrix(env.privileged()["q_ref"])  # nominal geometry at the (reference) pose
+        tau = np.einsum("njk,nk->nj", m, env.forces(flex))
+        np.testing.assert_allclose(tau[:, EFE], 1.25, rtol=0.02)  # 0.25 · 5 N·m of flexion
+        assert np.abs(np.delete(tau, EFE, axis=1)).max() < 0.5
+        tau = np.einsum("njk,nk->nj", m, env.forces(ext))  # extension: as much as the pose's cables allow
+        assert np.all(tau[:, EFE] <= 1e-9) and np.all(tau[:, EFE] >= -1.25 * 1.02) and tau[:, EFE].min() < -0.5
+        other = flex.copy()
+        other[:, 0] = 1.0  # SFE is not a tremor axis of this case: ignored
+        np.testing.assert_allclose(env.forces(other), env.forces(flex))
+        _, _, _, _, info = env.step(flex)
+        assert info["exo_torque"][:, EFE].min() > 1.0
+    with pytest.raises(ValueError, match="env.action must be one of"):
+        EnvConfig(action="velocity")
+
+
+def test_deviation_drift_penalises_the_low_passed_deviation_and_observes_the_slow_torque(refs):
+    a = np.random.default_rng(0).uniform(-1, 1, (12, 2, 7)).astype(np.float32)
+    runs = {}
+    for drift in ("torque", "deviation"):
+        for mode in ("paper", "sensor"):
+            env = make_vector_env(refs, {"env": {"drift": drift, "observation": {"mode": mode}}}, 2, case="EFE")
+            obs, _ = env.reset(seed=4)
+            v, rows = np.zeros((2, 7)), []
+            d0 = np.deg2rad(env.config.reward.drift_scale_deg)
+            for step in a:
+                obs, _, _, _, info = env.step(step)
+                v = env.slow_alpha * v + (1.0 - env.slow_alpha) * info["deviation"]
+                rows.append((info["reward_terms"]["drift"], np.exp(-((v / d0) ** 2).sum(axis=1)) - 1.0,
+                             env.obs_buffer.view(obs, "slow_torque")[:, 0] * np.pi / 180.0, v))
+            runs[drift, mode] = rows
+    for mode in ("paper", "sensor"):
+        for term, expected, _, _ in runs["deviation", mode]:
+            np.testing.assert_allclose(term, expected, rtol=1e-9, atol=1e-12)
+        assert not np.allclose([r[0] for r in runs["torque", mode]], [r[0] for r in runs["deviation", mode]])
+    for mode in ("paper", "sensor"):  # the device cannot know v: the block stays K⁻¹·s
+        for (_, _, dev_obs, v), (_, _, torque_obs, _) in zip(runs["deviation", mode], runs["torque", mode]):
+            np.testing.assert_array_equal(dev_obs, torque_obs)
+            assert np.abs(v).max() > 0
+    with pytest.raises(ValueError, match="env.drift must be one of"):
+        EnvConfig(drift="position")

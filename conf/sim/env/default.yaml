@@ -4,6 +4,9 @@ tremor_axes: EFE          # default tremor case: axes of [SFE, SAA, SEIR, EFE, F
 assignment: random        # recordings → envs: random (training) | cyclic | fixed (evaluation)
 max_deviation_deg: 360.0  # guard: a deviation beyond this (or non-finite) ends the episode (terminated)
 slow_torque_hz: 1.0       # cutoff of the first-order low-pass of the exoskeleton torque (reward drift, obs slow_torque)
+drift: torque             # the reward's drift: torque (K⁻¹ of the low-passed exo torque) | deviation (the low-passed deviation)
+action: force             # force: one per cable (the paper's) | torque: joint torques on the tremor axes, allocated
+allocation_iterations: 30  # projected-gradient iterations of that allocation (torque actions)
 observation:
   mode: paper             # paper | sensor
   force_history: 3        # samples of delivered cable force
