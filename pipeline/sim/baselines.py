@@ -47,7 +47,6 @@ from pipeline.sim.allocation import allocate_forces, forces_to_actions
 from pipeline.sim.observation import ANGLE_SCALE, RATE_SCALE
 
 _N_MEAS = len(MEASURED_JOINTS)
-__all__ = ["CONTROLLERS", "Controller", "allocate_forces", "forces_to_actions", "make_controller"]
 
 
 class Controller(Protocol):

@@ -7,7 +7,8 @@ import pytest
 from scipy.optimize import lsq_linear
 from scipy.signal import welch
 
-from pipeline.sim.baselines import allocate_forces, make_controller
+from pipeline.sim.allocation import allocate_forces
+from pipeline.sim.baselines import make_controller
 from pipeline.sim.references import load_references, make_reference_parquet
 from pipeline.sim.vector_env import make_vector_env
 
