@@ -5,13 +5,13 @@ Run: ``python -m bench.reward [OVERRIDE ...]`` (``make bench-reward``), with Hyd
 for each case (default: the four single axes), on the test ranges, one episode per recording and
 seed (paired: every controller meets the same episodes):
 
-- the mean reward per step of ``none`` (0 with the default drift term), ``oracle`` and
-  ``classical``: a reward under which zero force scores as well as the oracle cannot teach a policy
+- the mean reward per step of ``none`` (0 with the default drift term), ``oracle``,
+  ``classical`` and ``predictive`` (the classical controller's predictor on the paper observation): a reward under which zero force scores as well as the oracle cannot teach a policy
   to suppress tremor, whatever the agent or budget;
 - the frontier of the layout between suppression and voluntary deviation: the oracle with the
   drift-aware allocation (``OracleController(drift_weight=β)``) at growing β, each as the median
   tremor-band power removed (%) and voluntary deviation (deg) with the evaluation's estimators
-  (``pipeline.evaluate.episode``), beside the classical controller's.
+  (``pipeline.evaluate.episode``), beside the classical and predictive controllers'.
 
 References: ``processed/reference/*.parquet`` (``dvc repro reference``), else the synthetic fixture.
 """
@@ -37,11 +37,17 @@ SINGLE_AXES = ("SFE", "SAA", "SEIR", "EFE")
 DRIFT_WEIGHTS = (0.0, 0.1, 0.3, 1.0, 3.0)
 
 
-def _sensor(sim: dict) -> dict:
-    """``sim`` with the sensor observation (the classical controller's; the oracle needs none)."""
+def _with_mode(sim: dict, mode: str) -> dict:
+    """``sim`` with observation ``mode`` (sensor: the classical controller's; paper: the predictive
+    one's; the oracle needs none) and no residual base."""
     sim = copy.deepcopy(sim)
-    sim["env"]["observation"]["mode"] = "sensor"
+    sim["env"]["observation"]["mode"] = mode
+    sim["env"]["residual"] = "none"
     return sim
+
+
+def _sim_for(sim: dict, name: str) -> dict:
+    return _with_mode(sim, "paper" if name == "predictive" else "sensor")
 
 
 def reward_per_step(refs, sim: dict, case: str, name: str, cfg: EvaluateConfig, seeds: int, **kw) -> float:
@@ -79,25 +85,29 @@ def main() -> None:
     args = parser.parse_args()
     refs, source = _references()
     params = compose(args.overrides) if args.overrides else load_params()
-    sim, cfg = _sensor(params["sim"]), EvaluateConfig()
+    sim, cfg = params["sim"], EvaluateConfig()
     rw = sim["env"]["reward"]
     print(f"references: {len(refs)} recordings from {source}; test ranges, {args.seeds} x {len(refs)} episodes per case")
     print(f"reward: slow_torque_hz {sim['env']['slow_torque_hz']}, " + ", ".join(f"{k} {v}" for k, v in rw.items()))
     print("mean reward per step (where zero force earns as much as the oracle, suppression cannot be learnt)")
     for case in args.cases:
-        r = {name: reward_per_step(refs, sim, case, name, cfg, args.seeds) for name in ("none", "oracle", "classical")}
+        r = {name: reward_per_step(refs, _sim_for(sim, name), case, name, cfg, args.seeds)
+             for name in ("none", "oracle", "classical", "predictive")}
         verdict = "pays" if r["oracle"] > r["none"] else "does NOT pay"
         print(f"  {case:16s} none {r['none']:+.3f}   oracle {r['oracle']:+.3f}   classical {r['classical']:+.3f}   "
-              f"suppression {verdict}")
+              f"predictive {r['predictive']:+.3f}   suppression {verdict}")
     print("frontier: median power removed (%) / voluntary deviation (deg); oracle at drift weight beta, classical")
     for case in args.cases:
         cells = []
         for beta in DRIFT_WEIGHTS:
-            p, d = power_and_deviation(refs, sim, case, "oracle", cfg, args.seeds, drift_weight=beta)
+            p, d = power_and_deviation(refs, _sim_for(sim, "oracle"), case, "oracle", cfg, args.seeds, drift_weight=beta)
             cells.append(f"b={beta:g} {p:5.1f}/{d:4.2f}")
-        p, d = power_and_deviation(refs, sim, case, "classical", cfg, args.seeds)
-        print(f"  {case:16s} " + "  ".join(cells) + f"   classical {p:5.1f}/{d:4.2f}")
-    p_none = {case: power_and_deviation(refs, sim, case, "none", cfg, args.seeds)[1] for case in args.cases}
+        for name in ("classical", "predictive"):
+            p, d = power_and_deviation(refs, _sim_for(sim, name), case, name, cfg, args.seeds)
+            cells.append(f"  {name} {p:5.1f}/{d:4.2f}")
+        print(f"  {case:16s} " + "  ".join(cells))
+    p_none = {case: power_and_deviation(refs, _sim_for(sim, "none"), case, "none", cfg, args.seeds)[1]
+              for case in args.cases}
     print("voluntary deviation without the exoskeleton (deg): "
           + ", ".join(f"{case} {d:.2f}" for case, d in p_none.items()))
 

@@ -10,7 +10,7 @@ from pipeline.errors import ConfigError
 #: and td7_generic: the policy trained on the generic tremor ranges beside a patient-trained one
 #: (train.generic_baseline; experiment=patient).
 DEFAULT_CONTROLLERS = ("td7", "none", "oracle", "classical")
-KNOWN_CONTROLLERS = (*DEFAULT_CONTROLLERS, "td7_generic")
+KNOWN_CONTROLLERS = (*DEFAULT_CONTROLLERS, "td7_generic", "predictive")  # predictive: paper observation only
 
 
 @dataclasses.dataclass

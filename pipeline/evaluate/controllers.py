@@ -41,9 +41,11 @@ class TorchScriptController:
     environment's; a model that expects another observation size, drives another number of
     actuators or another kind of action raises ModelError naming the file. A joint-torque model
     (meta ``action: torque``) outputs N·m per joint, handed to the environment as torque actions.
+    A residual model (meta ``residual``, ``sim.env.residual``) needs an environment with the same
+    residual base, which adds ρ·a to the base's action.
     """
 
-    def __init__(self, path: str | Path, obs_dim: int, f_max: np.ndarray, action: str = "force"):
+    def __init__(self, path: str | Path, obs_dim: int, f_max: np.ndarray, action: str = "force", residual: str = "none"):
         import warnings
 
         import torch
@@ -66,6 +68,10 @@ class TorchScriptController:
         if model_action != action:
             raise ModelError(self.path, f"model outputs {model_action} actions, the environment takes {action} actions "
                                         f"(sim.env.action; retrain or change sim config)")
+        model_residual = self.meta.get("residual", "none")
+        if model_residual != residual:
+            raise ModelError(self.path, f"model is a residual on the {model_residual!r} baseline, the environment's is "
+                                        f"{residual!r} (sim.env.residual; retrain or change sim config)")
         self.torque_scale = np.asarray(self.meta.get("torque_scale_Nm", []), dtype=np.float64)
         try:
             with torch.no_grad():

@@ -87,7 +87,9 @@ def describe(params: Mapping[str, Any], root: Path = Path("."), conf_dir: Path =
     return Provenance(
         layout=str(sim.get("exo", {}).get("name", "?")),
         observation=observation,
-        action=f"{env.get('action', 'force')} actions, {env.get('drift', 'torque')} drift",
+        action=(f"{env.get('action', 'force')} actions, {env.get('drift', 'torque')} drift"
+                + ("" if env.get("residual", "none") == "none"
+                   else f", a residual on {env['residual']} (scale {env.get('residual_scale')})")),
         agent=agent_preset(params.get("agent", {}), conf_dir),
         budget=budget,
         reward=dict(sim.get("env", {}).get("reward", {})),

@@ -39,9 +39,10 @@ PAPER_PUBLISHED: dict[str, dict[str, Any]] = {
 }
 
 CONTROLLER_LABEL = {"td7": "TD7 (ours)", "none": "no exoskeleton", "oracle": "oracle (privileged)",
-                    "classical": "classical (DOB + AR predictor)", "td7_generic": "TD7 trained on generic tremor"}
+                    "classical": "classical (DOB + AR predictor)", "td7_generic": "TD7 trained on generic tremor",
+                    "predictive": "predictive (AR predictor, paper obs.)"}
 COLOURS = {"td7": "tab:blue", "none": "tab:gray", "oracle": "tab:green", "classical": "tab:orange",
-           "td7_generic": "tab:cyan"}
+           "td7_generic": "tab:cyan", "predictive": "tab:purple"}
 
 
 def _fmt(x: float | None, digits: int = 1) -> str:

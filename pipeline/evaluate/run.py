@@ -78,10 +78,11 @@ class Evaluation:
         """The DVC metrics (``metrics/<case>.json``), short names so ``dvc metrics show`` and
         ``dvc exp show`` fit a terminal: per controller (td7, td7_generic where evaluated, oracle,
         classical) ``red`` = IQM of the tremor-band power removed (%, mean over the case's tremor
-        axes) and ``dev`` = IQM of the voluntary deviation (deg, worst joint); ``td7.sps`` = training
+        axes; predictive too where evaluated) and ``dev`` = IQM of the voluntary deviation (deg, worst
+        joint); ``td7.sps`` = training
         environment steps/s."""
         out: dict[str, Any] = {}
-        for ctrl in ("td7", "td7_generic", "oracle", "classical"):
+        for ctrl in ("td7", "td7_generic", "oracle", "classical", "predictive"):
             st = self.statistics.get("iqm", {}).get(ctrl)
             if not st:
                 continue
@@ -131,7 +132,7 @@ def reference_files(params: dict[str, Any], root: Path, source: str | Path) -> l
 
 def sim_for(controller: str, sim: Any) -> Any:
     """The typed ``sim`` config (``pipeline.sim.vector_env.SimParts``) for a controller's environment:
-    recording i in env i; the baselines command cable forces (``action: force``), the classical
+    recording i in env i; the baselines command cable forces (``action: force``, no residual), the classical
     controller reads only the sensor observation. Physics,
     randomisation and seeds are unchanged, so the episodes stay paired. ``sim``: the params.yaml
     section (parsed here) or SimParts (parsed once, reused: parsing costs ~1 s)."""
@@ -139,8 +140,8 @@ def sim_for(controller: str, sim: Any) -> Any:
 
     parts = sim_parts(sim)
     env = dataclasses.replace(parts.env, assignment="fixed")
-    if controller not in TRAINED_CONTROLLERS:  # the baselines command cable forces
-        env = dataclasses.replace(env, action="force")
+    if controller not in TRAINED_CONTROLLERS:  # the baselines command cable forces, alone
+        env = dataclasses.replace(env, action="force", residual="none")
     if controller == "classical":
         env = dataclasses.replace(env, observation=dataclasses.replace(env.observation, mode="sensor"))
     return dataclasses.replace(parts, env=env)
@@ -159,7 +160,8 @@ def build_controller(name: str, env: Any, case: str, models_dir: Path, train_see
 
         assert train_seed is not None, "the trained controller needs its training seed"
         path = model_path(models_dir, case, train_seed, TRAINED_CONTROLLERS[name])
-        ctrl = TorchScriptController(path, int(env.single_observation_space.shape[0]), env.f_max, env.config.action)
+        ctrl = TorchScriptController(path, int(env.single_observation_space.shape[0]), env.f_max, env.config.action,
+                                     env.config.residual)
         trained_case = ctrl.meta.get("case")
         if trained_case is not None and trained_case != case:
             raise ModelError(ctrl.path, f"model was trained for case {trained_case!r}, not {case!r}")

@@ -33,7 +33,14 @@ their state for the envs whose ``episode_step`` is 0.
   at the measured pose. Known limits: the high-pass leads the tremor phase by ≈ 10–20° at 4–8 Hz;
   the nominal anatomy differs from the episode's randomised one by up to ±12.5 %.
 
-``make_controller(name, env, **kw)`` builds one by name.
+- ``predictive`` the classical controller's steps (3)–(4) for the ``paper`` observation, which holds
+  the tremor torque of the last step itself: the RLS autoregressive model predicts the coming step's
+  tremor torque from the observed ones, and the bounded least squares allocates forces against it
+  with the nominal geometry at the observed pose. No disturbance observer and no high-pass are
+  needed, so it shows what the paper's observation gives a model-based controller.
+
+``OnlineAR`` is the one-step-ahead RLS predictor both use. ``make_controller(name, env, **kw)``
+builds one by name.
 """
 
 from __future__ import annotations
@@ -100,6 +107,37 @@ class OracleController:
         return forces_to_actions(f, env.f_max)
 
 
+class OnlineAR:
+    """One-step-ahead prediction of C channels of N envs by an autoregressive model of order p,
+    fitted online by recursive least squares with forgetting λ (x[k] ≈ w · (x[k−1], …, x[k−p]))."""
+
+    def __init__(self, num_envs: int, channels: int, order: int, forgetting: float):
+        self.num_envs, self.order, self.forgetting = num_envs, order, forgetting
+        self._w = np.zeros((num_envs, channels, order))  # AR coefficients
+        self._p = np.broadcast_to(np.eye(order) * 10.0, (num_envs, channels, order, order)).copy()
+        self._h = np.zeros((num_envs, channels, order))  # the last p samples, newest first
+
+    def clear(self, ids: np.ndarray) -> None:
+        """Forget the model and the samples of envs ``ids`` (a new episode)."""
+        self._w[ids] = 0.0
+        self._p[ids] = np.eye(self.order) * 10.0
+        self._h[ids] = 0.0
+
+    def step(self, x_new: np.ndarray, live: np.ndarray, fit: np.ndarray) -> np.ndarray:
+        """Take the newest sample x_new [N, C] where ``live`` [N] (refit the model on it where ``fit``
+        [N]: it has p samples before it) and return the prediction of the next sample [N, C]."""
+        x = self._h
+        px = (self._p @ x[..., None])[..., 0]
+        g = px / (self.forgetting + (x * px).sum(-1, keepdims=True))
+        err = x_new - (self._w * x).sum(-1)
+        upd = (live & fit)[:, None, None]
+        self._w = np.where(upd, self._w + g * err[..., None], self._w)
+        p_new = (self._p - g[..., :, None] * px[..., None, :]) / self.forgetting
+        self._p = np.where(upd[..., None], p_new, self._p)
+        self._h = np.where(live[:, None, None], np.concatenate([x_new[..., None], x[..., :-1]], axis=-1), x)
+        return (self._w * self._h).sum(-1)
+
+
 class ClassicalController:
     """Disturbance observer + high-pass + RLS autoregressive one-step prediction + bounded LS allocation."""
 
@@ -120,20 +158,16 @@ class ClassicalController:
         self.gain, self.warmup = gain, warmup_steps
         self.alloc = dict(off_axis_weight=off_axis_weight, effort_weight=effort_weight, iterations=iterations)
         self._sos = None
-        self._w = None
+        self._ar: OnlineAR | None = None
 
     def reset(self, num_envs: int, seed: int | None = None) -> None:
-        n, p = num_envs, self.order
-        self._w = np.zeros((n, _N_MEAS, p))  # AR coefficients
-        self._p = np.broadcast_to(np.eye(p) * 10.0, (n, _N_MEAS, p, p)).copy()
-        self._h = np.zeros((n, _N_MEAS, p))  # high-passed τ̂, newest first
+        n = num_envs
+        self._ar = OnlineAR(n, _N_MEAS, self.order, self.forgetting)  # on the high-passed τ̂
         self._z = np.zeros((n, _N_MEAS, 2))  # filter state (direct form II transposed)
         self._xw = np.zeros((n, 2 * (N_JOINTS - _N_MEAS)))  # wrist observer state [q_w, q̇_w]
 
     def _clear(self, ids: np.ndarray) -> None:
-        self._w[ids] = 0.0
-        self._p[ids] = np.eye(self.order) * 10.0
-        self._h[ids] = 0.0
+        self._ar.clear(ids)
         self._z[ids] = 0.0
         self._xw[ids] = 0.0
 
@@ -174,7 +208,7 @@ class ClassicalController:
             self._zi = sosfilt_zi(self._sos[None])[0]
             self._wrist_model(env)
         n = obs.shape[0]
-        if self._w is None or self._w.shape[0] != n:
+        if self._ar is None or self._ar.num_envs != n:
             self.reset(n)
         k = env.episode_step
         if (k == 0).any():
@@ -215,37 +249,57 @@ class ClassicalController:
             - (m_prev @ force_prev[:, :, None])[:, :_N_MEAS, 0]
         )  # [N, 5] N·m that acted over step k−1 (valid for k ≥ 1)
 
-        live = k >= 1
         h_new = self._highpass(tau_hat, k == 1)
-        # RLS update of h[k−1] ≈ w · (h[k−2], …, h[k−1−p])
-        x = self._h  # [N, 5, p]
-        px = (self._p @ x[..., None])[..., 0]
-        g = px / (self.forgetting + (x * px).sum(-1, keepdims=True))
-        err = h_new - (self._w * x).sum(-1)
-        upd = (live & (k >= 2))[:, None, None]
-        self._w = np.where(upd, self._w + g * err[..., None], self._w)
-        p_new = (self._p - g[..., :, None] * px[..., None, :]) / self.forgetting
-        self._p = np.where(upd[..., None], p_new, self._p)
-        self._h = np.where(live[:, None, None], np.concatenate([h_new[..., None], x[..., :-1]], axis=-1), x)
-
         tau_pred = np.zeros((n, N_JOINTS))
-        tau_pred[:, :_N_MEAS] = self.gain * (self._w * self._h).sum(-1)  # one step ahead: step k
+        tau_pred[:, :_N_MEAS] = self.gain * self._ar.step(h_new, k >= 1, k >= 2)  # one step ahead: step k
         tau_pred[k < self.warmup] = 0.0
         self.last = {"tau_hat": tau_hat, "tau_pred": tau_pred}  # diagnostics, N·m (steps k−1, k)
         f = allocate_forces(m_now, -tau_pred, env.tremor_mask, env.f_max, **self.alloc)
         return forces_to_actions(f, env.f_max)
 
 
-CONTROLLERS = {"none": NoneController, "oracle": OracleController, "classical": ClassicalController}
+class PredictiveController:
+    """RLS autoregressive one-step prediction of the observed tremor torque + bounded LS allocation
+    (``paper`` observation: its ``tremor`` block holds τ_t of the last step, N·m / max tremor torque)."""
+
+    def __init__(self, ar_order: int = 6, forgetting: float = 0.98, gain: float = 1.0, warmup_steps: int = 10,
+                 off_axis_weight: float = 0.3, effort_weight: float = 1e-4, iterations: int = 60):
+        self.order, self.forgetting, self.gain, self.warmup = ar_order, forgetting, gain, warmup_steps
+        self.alloc = dict(off_axis_weight=off_axis_weight, effort_weight=effort_weight, iterations=iterations)
+        self._ar: OnlineAR | None = None
+
+    def reset(self, num_envs: int, seed: int | None = None) -> None:
+        self._ar = OnlineAR(num_envs, N_JOINTS, self.order, self.forgetting)
+
+    def act(self, obs: np.ndarray, env: Any) -> np.ndarray:
+        if "tremor" not in env.obs_buffer.blocks:
+            raise ValueError("the predictive controller needs observation.mode = paper (its tremor block)")
+        n = obs.shape[0]
+        if self._ar is None or self._ar.num_envs != n:
+            self.reset(n)
+        k = env.episode_step
+        if (k == 0).any():
+            self._ar.clear(k == 0)
+        tau_last = env.obs_buffer.view(obs, "tremor")[:, 0].astype(float) * env.max_tremor_torque  # τ_t(k−1), N·m
+        tau_pred = self.gain * self._ar.step(tau_last, k >= 1, k >= 2)  # step k
+        tau_pred[k < self.warmup] = 0.0
+        f = allocate_forces(env.exo.torque_matrix(env.device_pose()), -tau_pred, env.tremor_mask, env.f_max,
+                            **self.alloc)
+        return forces_to_actions(f, env.f_max)
+
+
+CONTROLLERS = {"none": NoneController, "oracle": OracleController, "classical": ClassicalController,
+               "predictive": PredictiveController}
 
 
 def make_controller(name: str, env: Any = None, **kw: Any) -> Controller:
-    """A baseline by name (``none``, ``oracle``, ``classical``), reset for ``env.num_envs`` envs."""
+    """A baseline by name (``none``, ``oracle``, ``classical``, ``predictive``), reset for ``env.num_envs`` envs."""
     if name not in CONTROLLERS:
         raise ValueError(f"unknown controller {name!r}; expected one of {sorted(CONTROLLERS)}")
     ctrl = CONTROLLERS[name](**kw)
     if env is not None:
-        if name == "classical" and env.config.observation.mode != "sensor":
-            raise ValueError("the classical controller needs an environment with observation.mode = sensor")
+        need = {"classical": "sensor", "predictive": "paper"}.get(name)
+        if need and env.config.observation.mode != need:
+            raise ValueError(f"the {name} controller needs an environment with observation.mode = {need}")
         ctrl.reset(env.num_envs)
     return ctrl

@@ -46,6 +46,13 @@ tremor axes (the other components are ignored), which the device turns into cabl
 bounded least squares the baselines use, with its nominal geometry (``force_actions``): the policy
 learns *what* torque to apply, not how seven pull-only cables on a coupled arm produce it.
 
+Residual control (``sim.env.residual``, ours; force actions only): ``none`` — the action is the
+command; ``classical`` (sensor observation) or ``predictive`` (paper observation) — a baseline
+controller of ``pipeline.sim.baselines`` runs inside the environment on the observation the policy
+gets, and the command is its action plus ``residual_scale`` × the policy's, a_base + ρ·a, clipped to
+[−1, 1]: a zero action reproduces the baseline exactly, and the policy learns what to change
+(residual policy learning, Silver et al. 2018; Johannink et al. 2019).
+
 Autoreset (``autoreset_mode``, gymnasium's modes; ``metadata["autoreset_mode"]`` says which):
 
 - ``SAME_STEP`` (default; training): where an episode ended, the returned obs is already the *new*
@@ -86,7 +93,8 @@ Public, non-privileged attributes controllers may read: ``num_envs``, ``dt`` (s)
 ``n_cables``, ``tremor_mask`` [7] bool, ``case``, ``episode_step`` [N], ``exo`` (the nominal cable
 geometry), ``nominal_anatomy`` (I, D, K), ``compliance`` (K⁻¹ of it), ``slow_alpha`` (the slow torque's
 low-pass factor α), ``max_tremor_torque`` [7] N·m, ``obs_buffer`` (``view(obs,
-block)``), ``observation_layout()``, ``config`` (EnvConfig). ``forces(actions)`` maps actions to N.
+block)``), ``observation_layout()``, ``config`` (EnvConfig), ``device_pose()`` (the pose the device knows).
+``forces(actions)`` maps actions to N.
 
 ``privileged()`` hands a controller what it may not observe (the oracle uses it): the tremor
 torque of the step about to be taken, the torque matrix at the current pose with the true shifts,
@@ -131,6 +139,7 @@ from pipeline.sim.tremor import TremorGenerator, axis_mask, load_patient_tremor,
 ASSIGNMENTS = ("random", "cyclic", "fixed")
 ACTIONS = ("force", "torque")
 DRIFTS = ("torque", "deviation")
+RESIDUAL_BASES = {"none": None, "classical": "sensor", "predictive": "paper"}  # base → the observation it needs
 _N_MEAS = len(MEASURED_JOINTS)
 
 
@@ -145,6 +154,8 @@ class EnvConfig:
     drift: str = "torque"  # the reward's drift: torque (d = K⁻¹·s) | deviation (d = v, the slow deviation; docstring)
     action: str = "force"  # force: cable forces (the paper's) | torque: joint torques, allocated (module docstring)
     allocation_iterations: int = 30  # projected-gradient iterations of the torque action's allocation
+    residual: str = "none"  # none | classical | predictive: the baseline the action is added to (docstring)
+    residual_scale: float = 0.5  # ρ: the policy's action a adds ρ·a to the baseline's action a_base ∈ [−1, 1]
     observation: ObservationConfig = field(default_factory=ObservationConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
 
@@ -160,6 +171,15 @@ class EnvConfig:
             raise ValueError(f"env.action must be one of {ACTIONS}, got {self.action!r}")
         if self.allocation_iterations < 1:
             raise ValueError("env.allocation_iterations must be >= 1")
+        if self.residual not in RESIDUAL_BASES:
+            raise ValueError(f"env.residual must be one of {tuple(RESIDUAL_BASES)}, got {self.residual!r}")
+        need = RESIDUAL_BASES[self.residual]
+        if need and self.observation.mode != need:
+            raise ValueError(f"env.residual={self.residual} needs observation.mode={need}, got {self.observation.mode!r}")
+        if need and self.action != "force":
+            raise ValueError(f"env.residual={self.residual} needs env.action=force (a residual on the baseline's forces)")
+        if self.residual_scale <= 0:
+            raise ValueError("env.residual_scale must be > 0")
 
 
 @dataclass
@@ -352,6 +372,12 @@ class TremorExoVectorEnv(VectorEnv):
         self._slow_q = np.zeros((n, N_JOINTS))  # v: the low-passed deviation (rad)
         self._renderer = None
         self._renderer_shifts = None
+        self.residual_base = None  # the baseline inside the environment (sim.env.residual)
+        if cfg.residual != "none":
+            from pipeline.sim.baselines import make_controller
+
+            self.residual_base = make_controller(cfg.residual, self)
+            self._residual_scale = np.full((n, nc), cfg.residual_scale, dtype=np.float32)
 
     # ----------------------------------------------------------------------------------- seeding
     def _episode_rng(self, i: int) -> np.random.Generator:
@@ -473,7 +499,8 @@ class TremorExoVectorEnv(VectorEnv):
 
     # -------------------------------------------------------------------------------------- step
     def forces(self, actions: np.ndarray) -> np.ndarray:
-        """Commanded forces [N, n] N from actions in [−1, 1] (clipped; torque actions allocated)."""
+        """Commanded forces [N, n] N from actions in [−1, 1] (clipped; torque actions allocated; with a
+        residual the command is ``residual_actions(a)``, which this does not apply)."""
         if self.torque_actions:
             actions = self.force_actions(actions)
         u = (np.asarray(actions, dtype=float) + 1.0) * 0.5
@@ -489,14 +516,26 @@ class TremorExoVectorEnv(VectorEnv):
         the measured angles of the five measured joints in sensor mode (the wrist at 0).
         """
         target = np.clip(np.asarray(torque_actions, dtype=float), -1.0, 1.0) * self.max_tremor_torque
+        f = allocate_forces(self.exo.torque_matrix(self.device_pose()), target, self.tremor_mask, self.f_max,
+                            iterations=self.config.allocation_iterations)
+        return forces_to_actions(f, self.f_max)
+
+    def device_pose(self) -> np.ndarray:
+        """[N, 7] rad: the pose the device knows at the current step — the true pose in paper mode
+        (its joint positions are observed), the measured angles of the five measured joints in
+        sensor mode (the wrist at 0)."""
         q = np.zeros((self.num_envs, N_JOINTS))
         if self._sensor:
             q[:, :_N_MEAS] = self.obs_buffer.view(self.obs_buffer.data, "angle")[:, 0] * ANGLE_SCALE
         else:
             q[:] = self._q_ref[self._start + self._k] + self._z[:, 0, :N_JOINTS]
-        f = allocate_forces(self.exo.torque_matrix(q), target, self.tremor_mask, self.f_max,
-                            iterations=self.config.allocation_iterations)
-        return forces_to_actions(f, self.f_max)
+        return q
+
+    def residual_actions(self, actions: np.ndarray) -> np.ndarray:
+        """The command a_base + ρ·a (``sim.env.residual``) for the policy's actions [N, n]: the
+        baseline acts on the current observation (its state advances: call once per step)."""
+        base = self.residual_base.act(self.obs_buffer.data, self)
+        return base + self._residual_scale * np.asarray(actions, dtype=np.float32)
 
     def step(self, actions: np.ndarray):
         mode = self.autoreset_mode
@@ -546,6 +585,8 @@ class TremorExoVectorEnv(VectorEnv):
         n, k, c, tmp = self.num_envs, self._k, self._c, self._scratch
         if self.torque_actions:
             actions = self.force_actions(actions)
+        elif self.residual_base is not None:
+            actions = self.residual_actions(actions)
         f = np.maximum(actions, c.minus_one)  # delivered forces (a + 1)/2 · F_max · precision, a clipped to [−1, 1]
         np.minimum(f, c.one, out=f)
         np.multiply(np.add(f, c.one, out=f), self._half_force, out=f)

@@ -139,6 +139,11 @@ def write_model_dir(path: str | Path, modules: dict[str, nn.Module], env: Any, r
     }
     if torque:
         meta["torque_scale_Nm"] = torque_scale.tolist()
+    residual = getattr(getattr(base, "config", None), "residual", "none")
+    if residual != "none":
+        meta["residual"], meta["residual_scale"] = residual, float(base.config.residual_scale)
+        meta["output"] = (f"a residual a = 2·out/f_max_N − 1 on the {residual} baseline's cable-force action a_base: "
+                          f"the command is clip(a_base + residual_scale·a, −1, 1)")
     path = Path(path)
     with atomic_dir(path) as tmp:
         torch.save(modules["actor"].state_dict(), tmp / ACTOR_FILE)

@@ -30,7 +30,7 @@ def _episodes(name, references, project, sim, episodes=1, case="EFE"):
 
 @pytest.fixture(scope="module")
 def runs(project, references, sim):
-    return {name: _episodes(name, references, project, sim) for name in ("none", "oracle", "classical", "td7")}
+    return {name: _episodes(name, references, project, sim) for name in ("none", "oracle", "classical", "predictive", "td7")}
 
 
 def test_every_controller_meets_the_same_tremor_and_free_twin(runs, references):
@@ -50,8 +50,8 @@ def test_zero_force_leaves_the_arm_on_its_free_twin(runs):
         assert np.all(ep.forces == 0.0)
 
 
-def test_the_oracle_changes_the_trajectory_the_tremor_stays(runs):
-    for a, b in zip(runs["oracle"], runs["none"]):
+def test_the_oracle_and_predictive_change_the_trajectory_the_tremor_stays(runs):
+    for a, b in [*zip(runs["oracle"], runs["none"]), *zip(runs["predictive"], runs["none"])]:
         assert np.abs(a.deviation - b.deviation).max() > 1e-4
         assert np.any(a.forces > 0)
 
@@ -146,3 +146,23 @@ def test_the_baselines_command_forces_beside_a_joint_torque_policy(sim):
     torque_sim = _with_torque_actions(sim)
     assert sim_for("td7", torque_sim).env.action == "torque"
     assert {sim_for(name, torque_sim).env.action for name in ("none", "oracle", "classical")} == {"force"}
+
+
+def test_a_residual_model_names_its_baseline_and_the_baselines_run_alone(tmp_path, references, sim):
+    import dataclasses
+
+    from pipeline.evaluate.dummy import _Actor, _Encoder
+    from pipeline.sim.vector_env import make_vector_env
+    from pipeline.train.export import write_model_dir
+
+    residual_sim = dataclasses.replace(sim, env=dataclasses.replace(sim.env, residual="predictive", residual_scale=0.3))
+    env = make_vector_env(references, residual_sim, case="EFE")
+    obs_dim = env.single_observation_space.shape[0]
+    out = write_model_dir(tmp_path / "EFE" / "seed_0", {"encoder": _Encoder(obs_dim, 8), "actor": _Actor(obs_dim, 8, 7)},
+                          env, {"case": "EFE", "axes": "EFE"})
+    ctrl = TorchScriptController(out / "controller.pt", obs_dim, env.f_max, "force", "predictive")
+    assert ctrl.meta["residual"] == "predictive" and ctrl.meta["residual_scale"] == 0.3
+    with pytest.raises(ModelError, match="residual on the 'predictive' baseline, the environment's is 'none'"):
+        TorchScriptController(out / "controller.pt", obs_dim, env.f_max, "force")
+    assert sim_for("td7", residual_sim).env.residual == "predictive"
+    assert {sim_for(name, residual_sim).env.residual for name in ("none", "oracle", "classical", "predictive")} == {"none"}

@@ -77,6 +77,17 @@ def test_oracle_and_classical_suppress_elbow_tremor(refs):
     assert np.all(red_classical > 0.2), red_classical
 
 
+def test_predictive_suppresses_elbow_tremor_from_the_paper_observation_alone(refs):
+    red_predictive, _ = _run(refs, "predictive", "paper")  # env.privileged is disabled in _run
+    assert np.all(red_predictive > 0.5), red_predictive  # the oracle's threshold, without its privileges
+
+
+def test_predictive_needs_the_paper_observation(refs):
+    env = make_vector_env(refs, {"env": {"observation": {"mode": "sensor"}}}, 2)
+    with pytest.raises(ValueError, match="paper"):
+        make_controller("predictive", env)
+
+
 def test_classical_needs_the_sensor_observation_and_names_are_checked(refs):
     env = make_vector_env(refs, {}, 2)
     with pytest.raises(ValueError, match="sensor"):

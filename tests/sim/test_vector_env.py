@@ -316,3 +316,38 @@ def test_deviation_drift_penalises_the_low_passed_deviation_and_observes_the_slo
             assert np.abs(v).max() > 0
     with pytest.raises(ValueError, match="env.drift must be one of"):
         EnvConfig(drift="position")
+
+
+@pytest.mark.parametrize("base, mode", [("classical", "sensor"), ("predictive", "paper")])
+def test_residual_adds_the_policy_action_to_the_baseline_inside_the_environment(refs, base, mode):
+    from pipeline.sim.baselines import make_controller
+
+    cfg = {"env": {"observation": {"mode": mode}}}
+    plain = make_vector_env(refs, cfg, 3, case="EFE")
+    ctrl = make_controller(base, plain)
+    residual = make_vector_env(refs, {"env": {**cfg["env"], "residual": base, "residual_scale": 0.5}}, 3, case="EFE")
+    nudge = np.zeros((3, 7), np.float32)
+    nudge[:, 2] = 0.4
+    obs_p, _ = plain.reset(seed=5)
+    obs_r, _ = residual.reset(seed=5)
+    for step in range(60):  # spans an autoreset (39-step episodes): the baseline restarts with the episode
+        a = ctrl.act(obs_p, plain)
+        a[:, 2] = np.clip(a[:, 2] + 0.5 * 0.4, -1, 1)
+        obs_p, r_p, _, _, info_p = plain.step(a)
+        obs_r, r_r, _, _, info_r = residual.step(nudge)  # the baseline's command plus ρ·a
+        np.testing.assert_allclose(info_r["forces"], info_p["forces"], rtol=1e-5, atol=1e-5)
+        np.testing.assert_allclose(r_r, r_p, rtol=1e-5, atol=1e-6)
+    assert np.abs(info_r["forces"]).max() > 0.0
+
+
+def test_residual_needs_its_baselines_observation_and_force_actions():
+    with pytest.raises(ValueError, match="observation.mode=sensor"):
+        EnvConfig(residual="classical")
+    with pytest.raises(ValueError, match="observation.mode=paper"):
+        EnvConfig(residual="predictive", observation=ObservationConfig(mode="sensor"))
+    with pytest.raises(ValueError, match="env.action=force"):
+        EnvConfig(residual="predictive", action="torque")
+    with pytest.raises(ValueError, match="env.residual must be one of"):
+        EnvConfig(residual="pid")
+    with pytest.raises(ValueError, match="residual_scale"):
+        EnvConfig(residual="predictive", residual_scale=0.0)
