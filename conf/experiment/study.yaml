@@ -7,3 +7,5 @@
 cases: []
 study:
   observations: [paper, sensor]
+evaluate:                 # beside the default baselines: the classical controller's predictor on the paper observation
+  controllers: [td7, none, oracle, classical, predictive]

@@ -73,6 +73,9 @@ def git_revision(root: Path) -> str:
     return f"{rev} (with uncommitted changes)" if dirty else rev
 
 
+_RESIDUAL = {"baseline": "each observation's baseline (classical, predictive)"}  # sim.env.residual
+
+
 def describe(params: Mapping[str, Any], root: Path = Path("."), conf_dir: Path = CONF_DIR) -> Provenance:
     """The ``Provenance`` of a run with ``params`` (the whole params.yaml) in checkout ``root``."""
     sim, train, evaluate = params.get("sim", {}), params.get("train", {}), params.get("evaluate", {})
@@ -89,7 +92,8 @@ def describe(params: Mapping[str, Any], root: Path = Path("."), conf_dir: Path =
         observation=observation,
         action=(f"{env.get('action', 'force')} actions, {env.get('drift', 'torque')} drift"
                 + ("" if env.get("residual", "none") == "none"
-                   else f", a residual on {env['residual']} (scale {env.get('residual_scale')})")),
+                   else f", a residual on {_RESIDUAL.get(env['residual'], env['residual'])} "
+                        f"(scale {env.get('residual_scale')})")),
         agent=agent_preset(params.get("agent", {}), conf_dir),
         budget=budget,
         reward=dict(sim.get("env", {}).get("reward", {})),

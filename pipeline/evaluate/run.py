@@ -132,8 +132,8 @@ def reference_files(params: dict[str, Any], root: Path, source: str | Path) -> l
 
 def sim_for(controller: str, sim: Any) -> Any:
     """The typed ``sim`` config (``pipeline.sim.vector_env.SimParts``) for a controller's environment:
-    recording i in env i; the baselines command cable forces (``action: force``, no residual), the classical
-    controller reads only the sensor observation. Physics,
+    recording i in env i; the baselines command cable forces (``action: force``, no residual), the
+    classical controller reads only the sensor observation, the predictive one the paper's. Physics,
     randomisation and seeds are unchanged, so the episodes stay paired. ``sim``: the params.yaml
     section (parsed here) or SimParts (parsed once, reused: parsing costs ~1 s)."""
     from pipeline.sim.vector_env import sim_parts
@@ -142,8 +142,9 @@ def sim_for(controller: str, sim: Any) -> Any:
     env = dataclasses.replace(parts.env, assignment="fixed")
     if controller not in TRAINED_CONTROLLERS:  # the baselines command cable forces, alone
         env = dataclasses.replace(env, action="force", residual="none")
-    if controller == "classical":
-        env = dataclasses.replace(env, observation=dataclasses.replace(env.observation, mode="sensor"))
+    if controller in ("classical", "predictive"):  # each reads its own observation, whatever TD7's
+        mode = "sensor" if controller == "classical" else "paper"
+        env = dataclasses.replace(env, observation=dataclasses.replace(env.observation, mode=mode))
     return dataclasses.replace(parts, env=env)
 
 
@@ -161,7 +162,7 @@ def build_controller(name: str, env: Any, case: str, models_dir: Path, train_see
         assert train_seed is not None, "the trained controller needs its training seed"
         path = model_path(models_dir, case, train_seed, TRAINED_CONTROLLERS[name])
         ctrl = TorchScriptController(path, int(env.single_observation_space.shape[0]), env.f_max, env.config.action,
-                                     env.config.residual)
+                                     env.config.residual_base)
         trained_case = ctrl.meta.get("case")
         if trained_case is not None and trained_case != case:
             raise ModelError(ctrl.path, f"model was trained for case {trained_case!r}, not {case!r}")

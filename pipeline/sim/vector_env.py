@@ -47,7 +47,8 @@ bounded least squares the baselines use, with its nominal geometry (``force_acti
 learns *what* torque to apply, not how seven pull-only cables on a coupled arm produce it.
 
 Residual control (``sim.env.residual``, ours; force actions only): ``none`` — the action is the
-command; ``classical`` (sensor observation) or ``predictive`` (paper observation) — a baseline
+command; ``classical`` (sensor observation) or ``predictive`` (paper observation), or ``baseline``
+(whichever of the two the observation mode allows, so that one setting serves both) — a baseline
 controller of ``pipeline.sim.baselines`` runs inside the environment on the observation the policy
 gets, and the command is its action plus ``residual_scale`` × the policy's, a_base + ρ·a, clipped to
 [−1, 1]: a zero action reproduces the baseline exactly, and the policy learns what to change
@@ -139,7 +140,8 @@ from pipeline.sim.tremor import TremorGenerator, axis_mask, load_patient_tremor,
 ASSIGNMENTS = ("random", "cyclic", "fixed")
 ACTIONS = ("force", "torque")
 DRIFTS = ("torque", "deviation")
-RESIDUAL_BASES = {"none": None, "classical": "sensor", "predictive": "paper"}  # base → the observation it needs
+RESIDUAL_BASES = {"none": None, "classical": "sensor", "predictive": "paper", "baseline": None}  # → the obs. it needs
+_MODE_BASELINE = {"sensor": "classical", "paper": "predictive"}  # residual: baseline
 _N_MEAS = len(MEASURED_JOINTS)
 
 
@@ -154,7 +156,7 @@ class EnvConfig:
     drift: str = "torque"  # the reward's drift: torque (d = K⁻¹·s) | deviation (d = v, the slow deviation; docstring)
     action: str = "force"  # force: cable forces (the paper's) | torque: joint torques, allocated (module docstring)
     allocation_iterations: int = 30  # projected-gradient iterations of the torque action's allocation
-    residual: str = "none"  # none | classical | predictive: the baseline the action is added to (docstring)
+    residual: str = "none"  # none | classical | predictive | baseline: the controller the action is added to
     residual_scale: float = 0.5  # ρ: the policy's action a adds ρ·a to the baseline's action a_base ∈ [−1, 1]
     observation: ObservationConfig = field(default_factory=ObservationConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
@@ -176,10 +178,15 @@ class EnvConfig:
         need = RESIDUAL_BASES[self.residual]
         if need and self.observation.mode != need:
             raise ValueError(f"env.residual={self.residual} needs observation.mode={need}, got {self.observation.mode!r}")
-        if need and self.action != "force":
+        if self.residual != "none" and self.action != "force":
             raise ValueError(f"env.residual={self.residual} needs env.action=force (a residual on the baseline's forces)")
         if self.residual_scale <= 0:
             raise ValueError("env.residual_scale must be > 0")
+
+    @property
+    def residual_base(self) -> str:
+        """The baseline the action is a residual on: ``none``, ``classical`` or ``predictive``."""
+        return _MODE_BASELINE[self.observation.mode] if self.residual == "baseline" else self.residual
 
 
 @dataclass
@@ -373,10 +380,10 @@ class TremorExoVectorEnv(VectorEnv):
         self._renderer = None
         self._renderer_shifts = None
         self.residual_base = None  # the baseline inside the environment (sim.env.residual)
-        if cfg.residual != "none":
+        if cfg.residual_base != "none":
             from pipeline.sim.baselines import make_controller
 
-            self.residual_base = make_controller(cfg.residual, self)
+            self.residual_base = make_controller(cfg.residual_base, self)
             self._residual_scale = np.full((n, nc), cfg.residual_scale, dtype=np.float32)
 
     # ----------------------------------------------------------------------------------- seeding

@@ -1,7 +1,7 @@
 """The study's part of the report: one table row per case and controller, the targets, the figures.
 
 Inputs are ``pipeline.study.collect.Variant`` objects, one per observation mode. The baselines
-(oracle, classical, no exoskeleton) do not depend on the trained controller's observation mode and
+(oracle, classical, predictive where evaluated, no exoskeleton) do not depend on the trained controller's observation mode and
 meet the same paired episodes in every variant, so they are shown once, from the first variant.
 """
 
@@ -21,7 +21,7 @@ import numpy as np  # noqa: E402
 from pipeline.evaluate import report as R  # noqa: E402
 from pipeline.study.collect import Variant  # noqa: E402
 
-BASELINES = ("oracle", "classical")
+BASELINES = ("oracle", "classical", "predictive")  # those evaluated are shown
 #: TD7 with the paper's observation removes at least this share of the oracle's reduction (single axis).
 ORACLE_SHARE = 0.9
 MAX_DEVIATION_DEG = 1.0
@@ -103,9 +103,10 @@ def figure_study(variants: Mapping[str, Variant], path: Path) -> None:
     (mean over the case's tremor axes) of TD7 in every observation mode and of the baselines."""
     series = [(f"TD7, {obs} obs.", "td7", v) for obs, v in variants.items()]
     first = next(iter(variants.values()))
-    series += [(R.CONTROLLER_LABEL.get(c, c), c, first) for c in BASELINES]
+    shown_baselines = [c for c in BASELINES if any(c in m["statistics"]["iqm"] for m in first.metrics.values())]
+    series += [(R.CONTROLLER_LABEL.get(c, c), c, first) for c in shown_baselines]
     cases = list(first.metrics)
-    colours = ["tab:blue", "tab:cyan", "tab:purple"][: len(variants)] + [R.COLOURS[c] for c in BASELINES]
+    colours = ["tab:blue", "tab:cyan", "tab:olive"][: len(variants)] + [R.COLOURS[c] for c in shown_baselines]
     fig, ax = plt.subplots(figsize=(max(7.0, 0.75 * len(cases) + 3.0), 4.5))
     width = 0.8 / len(series)
     for k, ((label, ctrl, v), colour) in enumerate(zip(series, colours)):

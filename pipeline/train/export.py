@@ -139,7 +139,7 @@ def write_model_dir(path: str | Path, modules: dict[str, nn.Module], env: Any, r
     }
     if torque:
         meta["torque_scale_Nm"] = torque_scale.tolist()
-    residual = getattr(getattr(base, "config", None), "residual", "none")
+    residual = getattr(getattr(base, "config", None), "residual_base", "none")
     if residual != "none":
         meta["residual"], meta["residual_scale"] = residual, float(base.config.residual_scale)
         meta["output"] = (f"a residual a = 2·out/f_max_N − 1 on the {residual} baseline's cable-force action a_base: "

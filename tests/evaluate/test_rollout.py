@@ -166,3 +166,6 @@ def test_a_residual_model_names_its_baseline_and_the_baselines_run_alone(tmp_pat
         TorchScriptController(out / "controller.pt", obs_dim, env.f_max, "force")
     assert sim_for("td7", residual_sim).env.residual == "predictive"
     assert {sim_for(name, residual_sim).env.residual for name in ("none", "oracle", "classical", "predictive")} == {"none"}
+    sensor_sim = dataclasses.replace(sim, env=dataclasses.replace(
+        sim.env, observation=dataclasses.replace(sim.env.observation, mode="sensor")))
+    assert sim_for("predictive", sensor_sim).env.observation.mode == "paper"  # beside a sensor-mode TD7 too

@@ -351,3 +351,6 @@ def test_residual_needs_its_baselines_observation_and_force_actions():
         EnvConfig(residual="pid")
     with pytest.raises(ValueError, match="residual_scale"):
         EnvConfig(residual="predictive", residual_scale=0.0)
+    assert EnvConfig(residual="baseline").residual_base == "predictive"
+    assert EnvConfig(residual="baseline", observation=ObservationConfig(mode="sensor")).residual_base == "classical"
+    assert EnvConfig().residual_base == "none"

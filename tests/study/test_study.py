@@ -31,7 +31,9 @@ def test_all_cases_are_the_papers_fifteen_in_the_presets_order():
 def test_experiment_study_runs_the_study_stages_only():
     params = compose(["experiment=study"])
     assert params["cases"] == [] and params["study"]["observations"] == ["paper", "sensor"]
-    assert compose(["cases=[]", "study.observations=[paper,sensor]"]) == params  # nothing else differs
+    assert params["evaluate"]["controllers"] == ["td7", "none", "oracle", "classical", "predictive"]
+    assert compose(["cases=[]", "study.observations=[paper,sensor]",  # nothing else differs
+                    "evaluate.controllers=[td7,none,oracle,classical,predictive]"]) == params
     assert compose()["study"]["observations"] == []  # the default pipeline has no study stage
 
 
@@ -89,7 +91,7 @@ def studied(tmp_path_factory) -> tuple[Path, dict]:
     make_reference_parquet(root / "processed" / "reference", SUBJECT, ("shoulder_flexion", "elbow_flexion"),
                            takes=1, n_steps=96)
     params = compose(["experiment=tiny", "cases=[]", "study.observations=[paper,sensor]",
-                      f"study.cases=[{','.join(CASES)}]", "evaluate.controllers=[td7,none,oracle,classical]"])
+                      f"study.cases=[{','.join(CASES)}]", "evaluate.controllers=[td7,none,oracle,classical,predictive]"])
     for obs in ("paper", "sensor"):
         run_study(params, obs, root, root / "checkpoints")
     return root, params
@@ -107,7 +109,7 @@ def test_study_writes_every_case_and_seed_of_each_mode(studied):
                 config = yaml.safe_load((root / "models" / "study" / obs / case / f"seed_{s}" / "config.yaml").read_text())
                 assert config["case"] == case and config["sim"]["env"]["observation"]["mode"] == obs
             headline = json.loads((root / "metrics" / obs / f"{case}.json").read_text())
-            assert set(headline) == {"td7", "oracle", "classical"}
+            assert set(headline) == {"td7", "oracle", "classical", "predictive"}
             assert (root / "plots" / "study" / obs / case / "td7.csv").is_file()
             assert (root / "dvclive" / "study" / obs / f"{case}.json").is_file()
     assert not any((root / "checkpoints").rglob("state.pt"))  # removed once the models are written
@@ -118,7 +120,7 @@ def test_baselines_are_paired_across_modes_and_the_trained_controllers_differ(st
     for case in CASES:
         paper, sensor = (json.loads((root / "metrics" / obs / f"{case}.json").read_text())
                          for obs in ("paper", "sensor"))
-        assert paper["oracle"] == sensor["oracle"] and paper["classical"] == sensor["classical"]
+        assert all(paper[c] == sensor[c] for c in ("oracle", "classical", "predictive"))
         assert paper["td7"]["red"] != sensor["td7"]["red"]
 
 
@@ -127,7 +129,8 @@ def test_study_report_has_a_row_per_case_and_controller_and_its_figures(studied,
     variants = study_variants(root, ["paper", "sensor"], CASES)
     text = study_section(variants, tmp_path, params["evaluate"]["controllers"])
     for case in CASES:
-        for label in ("TD7, paper observation", "TD7, sensor observation", "oracle (privileged)"):
+        for label in ("TD7, paper observation", "TD7, sensor observation", "oracle (privileged)",
+                      "predictive (AR predictor, paper obs.)"):
             assert f"| {case} | {label} |" in text
     assert text.count("| SAA-EFE | TD7, paper observation | SAA ") == 1  # every tremor axis of the case
     for name in ("study_suppression.png", "study_suppression_paper.png", "study_suppression_sensor.png"):
