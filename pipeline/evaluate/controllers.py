@@ -73,6 +73,7 @@ class TorchScriptController:
             raise ModelError(self.path, f"model is a residual on the {model_residual!r} baseline, the environment's is "
                                         f"{residual!r} (sim.env.residual; retrain or change sim config)")
         self.torque_scale = np.asarray(self.meta.get("torque_scale_Nm", []), dtype=np.float64)
+        self._torque_divisor = np.where(self.torque_scale > 0, self.torque_scale, 1.0)  # 0 off the tremor axes
         try:
             with torch.no_grad():
                 out = self.module(torch.zeros(1, int(obs_dim)))
@@ -94,6 +95,5 @@ class TorchScriptController:
         with self._torch.no_grad():
             out = self.module(self._torch.as_tensor(np.asarray(obs, dtype=np.float32))).numpy()
         if self.torque_scale.size:  # N·m → torque actions (0 off the tremor axes, where the scale is 0)
-            scale = np.where(self.torque_scale > 0, self.torque_scale, 1.0)
-            return np.clip(out / scale, -1.0, 1.0)
+            return np.clip(out / self._torque_divisor, -1.0, 1.0)
         return np.clip(2.0 * out / self.f_max - 1.0, -1.0, 1.0)
