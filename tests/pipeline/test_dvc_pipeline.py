@@ -219,7 +219,7 @@ def test_interrupted_training_leaves_no_corrupt_output_and_resumes(reproduced: P
     if not reproduced.full_pipeline:
         pytest.skip("REPRO_TARGETS covers only the data stages")
     root = reproduced.root
-    reproduced.set_param("train.steps", 4000)  # long enough to be interrupted after a checkpoint
+    reproduced.set_param("train.steps", 16000)  # long enough to be interrupted after a checkpoint (≈ 15 s)
     state = root / "checkpoints" / "EFE" / "state.pt"
     env = {**reproduced.env, "PYTHONPATH": str(root)}
     proc = subprocess.Popen(["dvc", "repro", "train@EFE"], cwd=root, env=env, stdout=subprocess.PIPE,
