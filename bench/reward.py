@@ -5,9 +5,10 @@ Run: ``python -m bench.reward [OVERRIDE ...]`` (``make bench-reward``), with Hyd
 for each case (default: the four single axes), on the test ranges, one episode per recording and
 seed (paired: every controller meets the same episodes):
 
-- the mean reward per step of ``none`` (0 with the default drift term), ``oracle``,
-  ``classical`` and ``predictive`` (the classical controller's predictor on the paper observation): a reward under which zero force scores as well as the oracle cannot teach a policy
-  to suppress tremor, whatever the agent or budget;
+- the mean reward per step of ``none`` (0 with the default drift term), ``oracle``, ``classical``
+  and ``predictive`` (the classical controller's predictor on the paper observation): a reward
+  under which zero force scores as well as the oracle cannot teach a policy to suppress tremor,
+  whatever the agent or budget;
 - the frontier of the layout between suppression and voluntary deviation: the oracle with the
   drift-aware allocation (``OracleController(drift_weight=β)``) at growing β, each as the median
   tremor-band power removed (%) and voluntary deviation (deg) with the evaluation's estimators
@@ -19,7 +20,6 @@ References: ``processed/reference/*.parquet`` (``dvc repro reference``), else th
 from __future__ import annotations
 
 import argparse
-import copy
 import os
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -31,26 +31,15 @@ from pipeline.config import compose, load_params  # noqa: E402
 from pipeline.evaluate.config import EvaluateConfig  # noqa: E402
 from pipeline.evaluate.episode import episode_metrics  # noqa: E402
 from pipeline.evaluate.rollout import make_env, run_round  # noqa: E402
+from pipeline.evaluate.run import sim_for  # noqa: E402
+from pipeline.sim.vector_env import sim_parts  # noqa: E402
 from pipeline.sim.baselines import make_controller  # noqa: E402
 
 SINGLE_AXES = ("SFE", "SAA", "SEIR", "EFE")
 DRIFT_WEIGHTS = (0.0, 0.1, 0.3, 1.0, 3.0)
 
 
-def _with_mode(sim: dict, mode: str) -> dict:
-    """``sim`` with observation ``mode`` (sensor: the classical controller's; paper: the predictive
-    one's; the oracle needs none) and no residual base."""
-    sim = copy.deepcopy(sim)
-    sim["env"]["observation"]["mode"] = mode
-    sim["env"]["residual"] = "none"
-    return sim
-
-
-def _sim_for(sim: dict, name: str) -> dict:
-    return _with_mode(sim, "paper" if name == "predictive" else "sensor")
-
-
-def reward_per_step(refs, sim: dict, case: str, name: str, cfg: EvaluateConfig, seeds: int, **kw) -> float:
+def reward_per_step(refs, sim, case: str, name: str, cfg: EvaluateConfig, seeds: int, **kw) -> float:
     """Mean reward per step of controller ``name`` over ``seeds`` rounds of one episode per recording."""
     env = make_env(refs, sim, case, cfg)
     ctrl = make_controller(name, env, **kw)
@@ -67,7 +56,7 @@ def reward_per_step(refs, sim: dict, case: str, name: str, cfg: EvaluateConfig, 
     return total / steps
 
 
-def power_and_deviation(refs, sim: dict, case: str, name: str, cfg: EvaluateConfig, seeds: int, **kw) -> tuple[float, float]:
+def power_and_deviation(refs, sim, case: str, name: str, cfg: EvaluateConfig, seeds: int, **kw) -> tuple[float, float]:
     """Median tremor-band power removed (%, mean over the case's axes) and voluntary deviation (deg)."""
     env = make_env(refs, sim, case, cfg)
     ctrl = make_controller(name, env, **kw)
@@ -85,13 +74,13 @@ def main() -> None:
     args = parser.parse_args()
     refs, source = _references()
     params = compose(args.overrides) if args.overrides else load_params()
-    sim, cfg = params["sim"], EvaluateConfig()
-    rw = sim["env"]["reward"]
+    sim, cfg = sim_parts(params["sim"]), EvaluateConfig()  # parsed once; sim_for gives each controller its env
+    rw = params["sim"]["env"]["reward"]
     print(f"references: {len(refs)} recordings from {source}; test ranges, {args.seeds} x {len(refs)} episodes per case")
-    print(f"reward: slow_torque_hz {sim['env']['slow_torque_hz']}, " + ", ".join(f"{k} {v}" for k, v in rw.items()))
+    print(f"reward: slow_torque_hz {params['sim']['env']['slow_torque_hz']}, " + ", ".join(f"{k} {v}" for k, v in rw.items()))
     print("mean reward per step (where zero force earns as much as the oracle, suppression cannot be learnt)")
     for case in args.cases:
-        r = {name: reward_per_step(refs, _sim_for(sim, name), case, name, cfg, args.seeds)
+        r = {name: reward_per_step(refs, sim_for(name, sim), case, name, cfg, args.seeds)
              for name in ("none", "oracle", "classical", "predictive")}
         verdict = "pays" if r["oracle"] > r["none"] else "does NOT pay"
         print(f"  {case:16s} none {r['none']:+.3f}   oracle {r['oracle']:+.3f}   classical {r['classical']:+.3f}   "
@@ -100,13 +89,13 @@ def main() -> None:
     for case in args.cases:
         cells = []
         for beta in DRIFT_WEIGHTS:
-            p, d = power_and_deviation(refs, _sim_for(sim, "oracle"), case, "oracle", cfg, args.seeds, drift_weight=beta)
+            p, d = power_and_deviation(refs, sim_for("oracle", sim), case, "oracle", cfg, args.seeds, drift_weight=beta)
             cells.append(f"b={beta:g} {p:5.1f}/{d:4.2f}")
         for name in ("classical", "predictive"):
-            p, d = power_and_deviation(refs, _sim_for(sim, name), case, name, cfg, args.seeds)
+            p, d = power_and_deviation(refs, sim_for(name, sim), case, name, cfg, args.seeds)
             cells.append(f"  {name} {p:5.1f}/{d:4.2f}")
         print(f"  {case:16s} " + "  ".join(cells))
-    p_none = {case: power_and_deviation(refs, _sim_for(sim, "none"), case, "none", cfg, args.seeds)[1]
+    p_none = {case: power_and_deviation(refs, sim_for("none", sim), case, "none", cfg, args.seeds)[1]
               for case in args.cases}
     print("voluntary deviation without the exoskeleton (deg): "
           + ", ".join(f"{case} {d:.2f}" for case, d in p_none.items()))

@@ -79,8 +79,7 @@ class Evaluation:
         ``dvc exp show`` fit a terminal: per controller (td7, td7_generic where evaluated, oracle,
         classical) ``red`` = IQM of the tremor-band power removed (%, mean over the case's tremor
         axes; predictive too where evaluated) and ``dev`` = IQM of the voluntary deviation (deg, worst
-        joint); ``td7.sps`` = training
-        environment steps/s."""
+        joint); ``td7.sps`` = training environment steps/s."""
         out: dict[str, Any] = {}
         for ctrl in ("td7", "td7_generic", "oracle", "classical", "predictive"):
             st = self.statistics.get("iqm", {}).get(ctrl)
@@ -136,15 +135,16 @@ def sim_for(controller: str, sim: Any) -> Any:
     classical controller reads only the sensor observation, the predictive one the paper's. Physics,
     randomisation and seeds are unchanged, so the episodes stay paired. ``sim``: the params.yaml
     section (parsed here) or SimParts (parsed once, reused: parsing costs ~1 s)."""
+    from pipeline.sim.baselines import OBSERVATION_NEEDED
     from pipeline.sim.vector_env import sim_parts
 
     parts = sim_parts(sim)
     env = dataclasses.replace(parts.env, assignment="fixed")
     if controller not in TRAINED_CONTROLLERS:  # the baselines command cable forces, alone
         env = dataclasses.replace(env, action="force", residual="none")
-    if controller in ("classical", "predictive"):  # each reads its own observation, whatever TD7's
-        mode = "sensor" if controller == "classical" else "paper"
-        env = dataclasses.replace(env, observation=dataclasses.replace(env.observation, mode=mode))
+    if controller in OBSERVATION_NEEDED:  # each reads its own observation, whatever TD7's
+        observation = dataclasses.replace(env.observation, mode=OBSERVATION_NEEDED[controller])
+        env = dataclasses.replace(env, observation=observation)
     return dataclasses.replace(parts, env=env)
 
 

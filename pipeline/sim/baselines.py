@@ -290,6 +290,8 @@ class PredictiveController:
 
 CONTROLLERS = {"none": NoneController, "oracle": OracleController, "classical": ClassicalController,
                "predictive": PredictiveController}
+#: The observation mode a baseline reads (the others read none, or only privileged data).
+OBSERVATION_NEEDED = {"classical": "sensor", "predictive": "paper"}
 
 
 def make_controller(name: str, env: Any = None, **kw: Any) -> Controller:
@@ -298,7 +300,7 @@ def make_controller(name: str, env: Any = None, **kw: Any) -> Controller:
         raise ValueError(f"unknown controller {name!r}; expected one of {sorted(CONTROLLERS)}")
     ctrl = CONTROLLERS[name](**kw)
     if env is not None:
-        need = {"classical": "sensor", "predictive": "paper"}.get(name)
+        need = OBSERVATION_NEEDED.get(name)
         if need and env.config.observation.mode != need:
             raise ValueError(f"the {name} controller needs an environment with observation.mode = {need}")
         ctrl.reset(env.num_envs)

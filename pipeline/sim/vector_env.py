@@ -119,6 +119,7 @@ from pipeline.config import PARAMS_FILE, typed
 from pipeline.errors import ConfigError
 from pipeline.sim.allocation import allocate_forces, forces_to_actions
 from pipeline.sim.anatomy import JointDynamics
+from pipeline.sim.baselines import OBSERVATION_NEEDED, make_controller
 from pipeline.sim.exo import CableExo
 from pipeline.sim.kinematics import FOREARM_BODIES
 from pipeline.sim.observation import (
@@ -140,8 +141,8 @@ from pipeline.sim.tremor import TremorGenerator, axis_mask, load_patient_tremor,
 ASSIGNMENTS = ("random", "cyclic", "fixed")
 ACTIONS = ("force", "torque")
 DRIFTS = ("torque", "deviation")
-RESIDUAL_BASES = {"none": None, "classical": "sensor", "predictive": "paper", "baseline": None}  # → the obs. it needs
-_MODE_BASELINE = {"sensor": "classical", "paper": "predictive"}  # residual: baseline
+RESIDUAL_BASES = ("none", *OBSERVATION_NEEDED, "baseline")  # baseline: the observation mode's own
+_MODE_BASELINE = {mode: name for name, mode in OBSERVATION_NEEDED.items()}
 _N_MEAS = len(MEASURED_JOINTS)
 
 
@@ -174,8 +175,8 @@ class EnvConfig:
         if self.allocation_iterations < 1:
             raise ValueError("env.allocation_iterations must be >= 1")
         if self.residual not in RESIDUAL_BASES:
-            raise ValueError(f"env.residual must be one of {tuple(RESIDUAL_BASES)}, got {self.residual!r}")
-        need = RESIDUAL_BASES[self.residual]
+            raise ValueError(f"env.residual must be one of {RESIDUAL_BASES}, got {self.residual!r}")
+        need = OBSERVATION_NEEDED.get(self.residual)
         if need and self.observation.mode != need:
             raise ValueError(f"env.residual={self.residual} needs observation.mode={need}, got {self.observation.mode!r}")
         if self.residual != "none" and self.action != "force":
@@ -381,8 +382,6 @@ class TremorExoVectorEnv(VectorEnv):
         self._renderer_shifts = None
         self.residual_base = None  # the baseline inside the environment (sim.env.residual)
         if cfg.residual_base != "none":
-            from pipeline.sim.baselines import make_controller
-
             self.residual_base = make_controller(cfg.residual_base, self)
             self._residual_scale = np.full((n, nc), cfg.residual_scale, dtype=np.float32)
 

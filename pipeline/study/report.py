@@ -1,8 +1,9 @@
 """The study's part of the report: one table row per case and controller, the targets, the figures.
 
 Inputs are ``pipeline.study.collect.Variant`` objects, one per observation mode. The baselines
-(oracle, classical, predictive where evaluated, no exoskeleton) do not depend on the trained controller's observation mode and
-meet the same paired episodes in every variant, so they are shown once, from the first variant.
+(oracle, classical, predictive where evaluated, no exoskeleton) do not depend on the trained
+controller's observation mode and meet the same paired episodes in every variant, so they are
+shown once, from the first variant.
 """
 
 from __future__ import annotations
