@@ -12,7 +12,8 @@ seed (paired: every controller meets the same episodes):
 - the frontier of the layout between suppression and voluntary deviation: the oracle with the
   drift-aware allocation (``OracleController(drift_weight=β)``) at growing β, each as the median
   tremor-band power removed (%) and voluntary deviation (deg) with the evaluation's estimators
-  (``pipeline.evaluate.episode``), beside the classical and predictive controllers'.
+  (``pipeline.evaluate.episode``), beside the classical and predictive controllers', and predictive
+  with the same slow-torque balance (``PredictiveController(drift_weight=β)``, from its observation).
 
 References: ``processed/reference/*.parquet`` (``dvc repro reference``), else the synthetic fixture.
 """
@@ -37,6 +38,7 @@ from pipeline.sim.baselines import make_controller  # noqa: E402
 
 SINGLE_AXES = ("SFE", "SAA", "SEIR", "EFE")
 DRIFT_WEIGHTS = (0.0, 0.1, 0.3, 1.0, 3.0)
+PREDICTIVE_DRIFT_WEIGHTS = (0.003, 0.01, 0.03, 0.1)  # predictive's own slow-torque balance (no privileges)
 
 
 def reward_per_step(refs, sim, case: str, name: str, cfg: EvaluateConfig, seeds: int, **kw) -> float:
@@ -71,6 +73,8 @@ def main() -> None:
     parser.add_argument("overrides", nargs="*", help="Hydra overrides of conf/ (none: params.yaml)")
     parser.add_argument("--cases", nargs="+", default=list(SINGLE_AXES))
     parser.add_argument("--seeds", type=int, default=2, help="episodes per recording")
+    parser.add_argument("--drift-weights", nargs="+", type=float, default=list(DRIFT_WEIGHTS),
+                        help="the oracle's drift weights beta on the frontier")
     args = parser.parse_args()
     refs, source = _references()
     params = compose(args.overrides) if args.overrides else load_params()
@@ -85,15 +89,20 @@ def main() -> None:
         verdict = "pays" if r["oracle"] > r["none"] else "does NOT pay"
         print(f"  {case:16s} none {r['none']:+.3f}   oracle {r['oracle']:+.3f}   classical {r['classical']:+.3f}   "
               f"predictive {r['predictive']:+.3f}   suppression {verdict}")
-    print("frontier: median power removed (%) / voluntary deviation (deg); oracle at drift weight beta, classical")
+    print("frontier: median power removed (%) / voluntary deviation (deg); oracle at drift weight beta, classical, "
+          "predictive, predictive at drift weight beta")
     for case in args.cases:
         cells = []
-        for beta in DRIFT_WEIGHTS:
+        for beta in args.drift_weights:
             p, d = power_and_deviation(refs, sim_for("oracle", sim), case, "oracle", cfg, args.seeds, drift_weight=beta)
             cells.append(f"b={beta:g} {p:5.1f}/{d:4.2f}")
         for name in ("classical", "predictive"):
             p, d = power_and_deviation(refs, sim_for(name, sim), case, name, cfg, args.seeds)
             cells.append(f"  {name} {p:5.1f}/{d:4.2f}")
+        for beta in PREDICTIVE_DRIFT_WEIGHTS:
+            p, d = power_and_deviation(refs, sim_for("predictive", sim), case, "predictive", cfg, args.seeds,
+                                       drift_weight=beta)
+            cells.append(f"b={beta:g} {p:5.1f}/{d:4.2f}")
         print(f"  {case:16s} " + "  ".join(cells))
     p_none = {case: power_and_deviation(refs, sim_for("none", sim), case, "none", cfg, args.seeds)[1]
               for case in args.cases}

@@ -157,8 +157,10 @@ def stat_metrics(case: str) -> list[str]:
 
 #: Metrics compared by the probability of improvement of TD7 over a baseline.
 IMPROVEMENT_METRICS = ("power_reduction_pct", "voluntary_deviation_deg")
-#: The baselines TD7 is compared with (td7_generic: TD7 trained on the generic tremor ranges, where evaluated).
-IMPROVEMENT_BASELINES = ("classical", "none", "td7_generic")
+#: The baselines TD7 is compared with, where evaluated (td7_generic: TD7 trained on the generic tremor ranges;
+#: predictive: the base of a residual TD7 with the paper observation, as classical is with the sensor one).
+#: Appended ones keep the bootstrap generators of the others.
+IMPROVEMENT_BASELINES = ("classical", "none", "td7_generic", "predictive")
 
 
 def seed_statistics(rows: pd.DataFrame, case: str, reps: int, seed: int) -> dict[str, object]:

@@ -72,6 +72,19 @@ class NoneController:
         return -np.ones((obs.shape[0], env.n_cables), dtype=np.float32)
 
 
+def drift_rows(obs: np.ndarray, env: Any, m: np.ndarray, weight: float) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares rows (E [N, 7, n], e [N, 7]) of the slow-torque balance weight·Σ_j (d_j/1°)² for
+    forces F of torque matrix ``m`` [N, 7, n] N·m/N: d = K⁻¹·s, the static deviation (rad, K nominal)
+    the low-passed exoskeleton torque s holds after this step, from the observation's ``slow_torque``
+    block (paper mode) — d_new = α·d_prev + (1 − α)·K⁻¹·M·F, target 0."""
+    from pipeline.sim.observation import SLOW_SCALE
+
+    alpha = env.slow_alpha
+    d_prev = env.obs_buffer.view(obs, "slow_torque")[:, 0].astype(float) * SLOW_SCALE  # rad
+    w = np.full(env.compliance.shape[0], np.sqrt(weight) / SLOW_SCALE)  # [7] per rad
+    return w[:, None] * ((1.0 - alpha) * (env.compliance @ m)), -w * alpha * d_prev
+
+
 class OracleController:
     """Privileged bounded least-squares cancellation of the coming step's tremor torque.
 
@@ -88,20 +101,10 @@ class OracleController:
     def reset(self, num_envs: int, seed: int | None = None) -> None:
         pass
 
-    def _drift_rows(self, obs: np.ndarray, env: Any, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        from pipeline.sim.observation import SLOW_SCALE
-
-        alpha = env.slow_alpha
-        d_prev = env.obs_buffer.view(obs, "slow_torque")[:, 0].astype(float) * SLOW_SCALE  # rad
-        w = np.full(env.compliance.shape[0], np.sqrt(self.drift_weight) / SLOW_SCALE)  # [7] per rad
-        # d_new = α·d_prev + (1 − α)·K⁻¹·M·F; rows w·d_new, target 0
-        e_mat = w[:, None] * ((1.0 - alpha) * (env.compliance @ m))
-        return e_mat, -w * alpha * d_prev
-
     def act(self, obs: np.ndarray, env: Any) -> np.ndarray:
         p = env.privileged()
         m = p["torque_matrix"] * p["precision"][:, None, :]
-        extra = self._drift_rows(obs, env, m) if self.drift_weight > 0 else None
+        extra = drift_rows(obs, env, m, self.drift_weight) if self.drift_weight > 0 else None
         f = allocate_forces(m, -p["tremor_torque"], env.tremor_mask, env.f_max, self.off_axis_weight, self.effort_weight,
                             self.iterations, extra)
         return forces_to_actions(f, env.f_max)
@@ -260,12 +263,19 @@ class ClassicalController:
 
 class PredictiveController:
     """RLS autoregressive one-step prediction of the observed tremor torque + bounded LS allocation
-    (``paper`` observation: its ``tremor`` block holds τ_t of the last step, N·m / max tremor torque)."""
+    (``paper`` observation: its ``tremor`` block holds τ_t of the last step, N·m / max tremor torque).
+
+    ``drift_weight`` β > 0 adds the oracle's slow-torque balance (``drift_rows``), fed by the
+    observation's ``slow_torque`` block: it holds back the slow torque that the unknown actuator
+    precision and cable shifts leave when the nominal geometry's allocation is rectified by pull-only cables.
+    """
 
     def __init__(self, ar_order: int = 6, forgetting: float = 0.98, gain: float = 1.0, warmup_steps: int = 10,
-                 off_axis_weight: float = 0.3, effort_weight: float = 1e-4, iterations: int = 60):
+                 off_axis_weight: float = 0.3, effort_weight: float = 1e-4, iterations: int = 60,
+                 drift_weight: float = 0.0):
         self.order, self.forgetting, self.gain, self.warmup = ar_order, forgetting, gain, warmup_steps
         self.alloc = dict(off_axis_weight=off_axis_weight, effort_weight=effort_weight, iterations=iterations)
+        self.drift_weight = drift_weight
         self._ar: OnlineAR | None = None
 
     def reset(self, num_envs: int, seed: int | None = None) -> None:
@@ -283,8 +293,9 @@ class PredictiveController:
         tau_last = env.obs_buffer.view(obs, "tremor")[:, 0].astype(float) * env.max_tremor_torque  # τ_t(k−1), N·m
         tau_pred = self.gain * self._ar.step(tau_last, k >= 1, k >= 2)  # step k
         tau_pred[k < self.warmup] = 0.0
-        f = allocate_forces(env.exo.torque_matrix(env.device_pose()), -tau_pred, env.tremor_mask, env.f_max,
-                            **self.alloc)
+        m = env.exo.torque_matrix(env.device_pose())
+        extra = drift_rows(obs, env, m, self.drift_weight) if self.drift_weight > 0 else None
+        f = allocate_forces(m, -tau_pred, env.tremor_mask, env.f_max, extra=extra, **self.alloc)
         return forces_to_actions(f, env.f_max)
 
 

@@ -74,7 +74,7 @@ def _rows() -> pd.DataFrame:
     for recording in ("a", "b", "c"):
         for episode in range(4):
             for ctrl, seeds, power, dev in (("td7", (0, 1, 2), 90.0, 0.5), ("classical", (None,), 80.0, 1.0),
-                                            ("none", (None,), 0.0, 0.4)):
+                                            ("none", (None,), 0.0, 0.4), ("predictive", (None,), 95.0, 0.8)):
                 for seed in seeds:
                     rows.append({"controller": ctrl, "train_seed": seed, "recording": recording, "episode": episode,
                                  "power_reduction_pct_EFE": power + (seed or 0) + rng.normal(0, 1),
@@ -94,6 +94,8 @@ def test_seed_statistics_cover_seeds_episodes_and_both_directions():
     assert imp["power_reduction_pct"]["p"] == 1.0
     assert imp["voluntary_deviation_deg"]["p"] == 1.0  # lower deviation counts as an improvement
     assert st["improvement"]["td7_over_none"]["voluntary_deviation_deg"]["p"] == 0.0
+    better_base = st["improvement"]["td7_over_predictive"]  # a residual's paper-mode base
+    assert better_base["power_reduction_pct"]["p"] < 0.1 and better_base["voluntary_deviation_deg"]["p"] == 1.0
     medians = st["seed_medians"]["power_reduction_pct_EFE"]
     assert list(medians) == ["0", "1", "2"] and medians["0"] < medians["1"] < medians["2"]
     assert st["strata"] == "recording" and st["bootstrap_reps"] == 300

@@ -96,10 +96,11 @@ def test_classical_needs_the_sensor_observation_and_names_are_checked(refs):
         make_controller("pid", env)
 
 
-def test_oracle_drift_weight_trades_suppression_for_less_slow_torque(refs):
+@pytest.mark.parametrize("name", ["oracle", "predictive"])
+def test_drift_weight_trades_suppression_for_less_slow_torque(refs, name):
     def run(beta):
         env = make_vector_env(refs, {}, 2, ranges="test", seed=7, case="EFE", assignment="fixed")
-        ctrl = make_controller("oracle", env, drift_weight=beta)
+        ctrl = make_controller(name, env, drift_weight=beta)
         obs, _ = env.reset(seed=7)
         d = []
         for _ in range(150):
