@@ -72,12 +72,15 @@ class NoneController:
         return -np.ones((obs.shape[0], env.n_cables), dtype=np.float32)
 
 
-def drift_rows(obs: np.ndarray, env: Any, m: np.ndarray, weight: float) -> tuple[np.ndarray, np.ndarray]:
+def drift_rows(obs: np.ndarray, env: Any, m: np.ndarray, weight: float) -> tuple[np.ndarray, np.ndarray] | None:
     """Least-squares rows (E [N, 7, n], e [N, 7]) of the slow-torque balance weight·Σ_j (d_j/1°)² for
     forces F of torque matrix ``m`` [N, 7, n] N·m/N: d = K⁻¹·s, the static deviation (rad, K nominal)
     the low-passed exoskeleton torque s holds after this step, from the observation's ``slow_torque``
-    block (paper mode) — d_new = α·d_prev + (1 − α)·K⁻¹·M·F, target 0."""
+    block (paper mode) — d_new = α·d_prev + (1 − α)·K⁻¹·M·F, target 0. None where weight ≤ 0."""
     from pipeline.sim.observation import SLOW_SCALE
+
+    if weight <= 0:
+        return None
 
     alpha = env.slow_alpha
     d_prev = env.obs_buffer.view(obs, "slow_torque")[:, 0].astype(float) * SLOW_SCALE  # rad
@@ -104,9 +107,8 @@ class OracleController:
     def act(self, obs: np.ndarray, env: Any) -> np.ndarray:
         p = env.privileged()
         m = p["torque_matrix"] * p["precision"][:, None, :]
-        extra = drift_rows(obs, env, m, self.drift_weight) if self.drift_weight > 0 else None
         f = allocate_forces(m, -p["tremor_torque"], env.tremor_mask, env.f_max, self.off_axis_weight, self.effort_weight,
-                            self.iterations, extra)
+                            self.iterations, drift_rows(obs, env, m, self.drift_weight))
         return forces_to_actions(f, env.f_max)
 
 
@@ -265,9 +267,8 @@ class PredictiveController:
     """RLS autoregressive one-step prediction of the observed tremor torque + bounded LS allocation
     (``paper`` observation: its ``tremor`` block holds τ_t of the last step, N·m / max tremor torque).
 
-    ``drift_weight`` β > 0 adds the oracle's slow-torque balance (``drift_rows``), fed by the
-    observation's ``slow_torque`` block: it holds back the slow torque that the unknown actuator
-    precision and cable shifts leave when the nominal geometry's allocation is rectified by pull-only cables.
+    ``drift_weight`` β > 0 adds the oracle's slow-torque balance (``drift_rows``) on the nominal
+    geometry, fed by the observation's ``slow_torque`` block (docs/results.md measures what it buys).
     """
 
     def __init__(self, ar_order: int = 6, forgetting: float = 0.98, gain: float = 1.0, warmup_steps: int = 10,
@@ -294,8 +295,8 @@ class PredictiveController:
         tau_pred = self.gain * self._ar.step(tau_last, k >= 1, k >= 2)  # step k
         tau_pred[k < self.warmup] = 0.0
         m = env.exo.torque_matrix(env.device_pose())
-        extra = drift_rows(obs, env, m, self.drift_weight) if self.drift_weight > 0 else None
-        f = allocate_forces(m, -tau_pred, env.tremor_mask, env.f_max, extra=extra, **self.alloc)
+        f = allocate_forces(m, -tau_pred, env.tremor_mask, env.f_max, extra=drift_rows(obs, env, m, self.drift_weight),
+                            **self.alloc)
         return forces_to_actions(f, env.f_max)
 
 
