@@ -91,18 +91,14 @@ def main() -> None:
               f"predictive {r['predictive']:+.3f}   suppression {verdict}")
     print("frontier: median power removed (%) / voluntary deviation (deg); oracle at drift weight beta, classical, "
           "predictive, predictive at drift weight beta")
+    points = ([("oracle", f"b={beta:g}", {"drift_weight": beta}) for beta in args.drift_weights]
+              + [(name, f"  {name}", {}) for name in ("classical", "predictive")]
+              + [("predictive", f"b={beta:g}", {"drift_weight": beta}) for beta in PREDICTIVE_DRIFT_WEIGHTS])
     for case in args.cases:
         cells = []
-        for beta in args.drift_weights:
-            p, d = power_and_deviation(refs, sim_for("oracle", sim), case, "oracle", cfg, args.seeds, drift_weight=beta)
-            cells.append(f"b={beta:g} {p:5.1f}/{d:4.2f}")
-        for name in ("classical", "predictive"):
-            p, d = power_and_deviation(refs, sim_for(name, sim), case, name, cfg, args.seeds)
-            cells.append(f"  {name} {p:5.1f}/{d:4.2f}")
-        for beta in PREDICTIVE_DRIFT_WEIGHTS:
-            p, d = power_and_deviation(refs, sim_for("predictive", sim), case, "predictive", cfg, args.seeds,
-                                       drift_weight=beta)
-            cells.append(f"b={beta:g} {p:5.1f}/{d:4.2f}")
+        for name, label, kw in points:
+            p, d = power_and_deviation(refs, sim_for(name, sim), case, name, cfg, args.seeds, **kw)
+            cells.append(f"{label} {p:5.1f}/{d:4.2f}")
         print(f"  {case:16s} " + "  ".join(cells))
     p_none = {case: power_and_deviation(refs, sim_for("none", sim), case, "none", cfg, args.seeds)[1]
               for case in args.cases}

@@ -77,10 +77,9 @@ def drift_rows(obs: np.ndarray, env: Any, m: np.ndarray, weight: float) -> tuple
     forces F of torque matrix ``m`` [N, 7, n] N·m/N: d = K⁻¹·s, the static deviation (rad, K nominal)
     the low-passed exoskeleton torque s holds after this step, from the observation's ``slow_torque``
     block (paper mode) — d_new = α·d_prev + (1 − α)·K⁻¹·M·F, target 0. None where weight ≤ 0."""
-    from pipeline.sim.observation import SLOW_SCALE
-
     if weight <= 0:
         return None
+    from pipeline.sim.observation import SLOW_SCALE
 
     alpha = env.slow_alpha
     d_prev = env.obs_buffer.view(obs, "slow_torque")[:, 0].astype(float) * SLOW_SCALE  # rad
