@@ -12,7 +12,7 @@ export PYTHONUNBUFFERED = 1
 # dvc.yaml's commands call `python`: the virtual environment's.
 export PATH := $(CURDIR)/$(VENV)/bin:$(PATH)
 
-.PHONY: venv repro test bench bench-imu bench-env bench-reward bench-agent params import-endrei clean-venv
+.PHONY: venv repro test bench bench-imu bench-env bench-reward bench-allocation bench-agent params import-endrei clean-venv
 
 venv: $(STAMP)
 
@@ -29,7 +29,7 @@ repro: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
-bench: bench-imu bench-env bench-reward bench-agent
+bench: bench-imu bench-env bench-reward bench-allocation bench-agent
 
 bench-imu: $(STAMP)
 	$(BIN)/python -m bench.imu
@@ -41,6 +41,10 @@ bench-env: $(STAMP)
 # whether the reward pays the baselines for suppression, and the layout's suppression-deviation frontier
 bench-reward: $(STAMP)
 	$(BIN)/python -m bench.reward $(REWARD)
+
+# the baselines on the cases with several axes at each weighing of the tremor axes (sim.env.axis_balance)
+bench-allocation: $(STAMP)
+	$(BIN)/python -m bench.allocation
 
 # updates/s and controller latency, then a whole default-budget training run (a few minutes)
 bench-agent: $(STAMP)

@@ -94,6 +94,7 @@ sim:
     drift: torque
     action: force
     allocation_iterations: 30
+    axis_balance: 1.0
     residual: none
     residual_scale: 0.5
     observation: {mode: paper, force_history: 3, tremor_history: 6, pose_history: 2, sensor_history: 4,

@@ -18,6 +18,17 @@ def forces_to_actions(forces: np.ndarray, f_max: np.ndarray) -> np.ndarray:
     return np.clip(2.0 * forces / f_max - 1.0, -1.0, 1.0).astype(np.float32)
 
 
+def tremor_axis_weights(max_torque: np.ndarray, mask: np.ndarray, balance: float) -> np.ndarray | None:
+    """Weights w_i = (τ_ref/τ_max,i)^(2·balance) of each tremor axis' squared residual: τ_max [7] N·m the
+    axes' tremor torque scale, τ_ref the largest over the tremor axes ``mask`` [7] bool. At balance 1
+    each axis' residual counts relative to its own tremor, at 0 in N·m (None: all weights 1). With one
+    tremor axis the weight is 1 whatever the balance."""
+    if balance == 0:
+        return None
+    ref = np.max(np.where(mask, max_torque, 0.0))
+    return (ref / np.asarray(max_torque, dtype=float)) ** (2.0 * balance)
+
+
 def allocate_forces(
     matrix: np.ndarray,
     target: np.ndarray,
@@ -27,9 +38,13 @@ def allocate_forces(
     effort_weight: float = 1e-4,
     iterations: int = 100,
     extra: tuple[np.ndarray, np.ndarray] | None = None,
+    axis_weights: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Forces F [N, n] in [0, F_max] minimising Σ_A (M·F − target)² + λ Σ_U (M·F)² + μ Σ (F/F_max)²
+    """Forces F [N, n] in [0, F_max] minimising Σ_A w_i (M·F − target)_i² + λ Σ_U (M·F)² + μ Σ (F/F_max)²
     (+ ‖E·F − e‖² with ``extra`` = (E [N, r, n], e [N, r]), further least-squares rows).
+
+    ``axis_weights`` w [7] or [N, 7] weighs each tremor axis' squared residual (default 1;
+    ``tremor_axis_weights``).
 
     ``matrix`` M [N, 7, n] N·m/N (precision folded in), ``target`` [N, 7] N·m (only its tremor axes
     count), ``mask`` [N, 7] or [7] bool tremor axes. Batched FISTA (accelerated projected gradient)
@@ -37,7 +52,7 @@ def allocate_forces(
     """
     n = matrix.shape[0]
     m = np.broadcast_to(mask, (n, N_JOINTS))
-    w = np.where(m, 1.0, off_axis_weight)  # [N, 7]
+    w = np.where(m, 1.0 if axis_weights is None else axis_weights, off_axis_weight)  # [N, 7]
     a = matrix * f_max  # [N, 7, n]: torque per unit u
     aw = a * w[:, :, None]
     h = np.swapaxes(a, 1, 2) @ aw + effort_weight * np.eye(a.shape[2])  # [N, n, n]

@@ -107,7 +107,7 @@ class OracleController:
         p = env.privileged()
         m = p["torque_matrix"] * p["precision"][:, None, :]
         f = allocate_forces(m, -p["tremor_torque"], env.tremor_mask, env.f_max, self.off_axis_weight, self.effort_weight,
-                            self.iterations, drift_rows(obs, env, m, self.drift_weight))
+                            self.iterations, drift_rows(obs, env, m, self.drift_weight), env.axis_weights)
         return forces_to_actions(f, env.f_max)
 
 
@@ -258,7 +258,7 @@ class ClassicalController:
         tau_pred[:, :_N_MEAS] = self.gain * self._ar.step(h_new, k >= 1, k >= 2)  # one step ahead: step k
         tau_pred[k < self.warmup] = 0.0
         self.last = {"tau_hat": tau_hat, "tau_pred": tau_pred}  # diagnostics, N·m (steps k−1, k)
-        f = allocate_forces(m_now, -tau_pred, env.tremor_mask, env.f_max, **self.alloc)
+        f = allocate_forces(m_now, -tau_pred, env.tremor_mask, env.f_max, axis_weights=env.axis_weights, **self.alloc)
         return forces_to_actions(f, env.f_max)
 
 
@@ -295,7 +295,7 @@ class PredictiveController:
         tau_pred[k < self.warmup] = 0.0
         m = env.exo.torque_matrix(env.device_pose())
         f = allocate_forces(m, -tau_pred, env.tremor_mask, env.f_max, extra=drift_rows(obs, env, m, self.drift_weight),
-                            **self.alloc)
+                            axis_weights=env.axis_weights, **self.alloc)
         return forces_to_actions(f, env.f_max)
 
 

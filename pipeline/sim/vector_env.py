@@ -93,7 +93,8 @@ every controller the same recordings, parameters and tremor realisations (paired
 Public, non-privileged attributes controllers may read: ``num_envs``, ``dt`` (s), ``f_max`` [n] N,
 ``n_cables``, ``tremor_mask`` [7] bool, ``case``, ``episode_step`` [N], ``exo`` (the nominal cable
 geometry), ``nominal_anatomy`` (I, D, K), ``compliance`` (K⁻¹ of it), ``slow_alpha`` (the slow torque's
-low-pass factor α), ``max_tremor_torque`` [7] N·m, ``obs_buffer`` (``view(obs,
+low-pass factor α), ``max_tremor_torque`` [7] N·m, ``axis_weights`` (the allocations' weights of the
+tremor axes, ``sim.env.axis_balance``; None: all 1), ``obs_buffer`` (``view(obs,
 block)``), ``observation_layout()``, ``config`` (EnvConfig), ``device_pose()`` (the pose the device knows).
 ``forces(actions)`` maps actions to N.
 
@@ -117,7 +118,7 @@ from gymnasium.vector.utils import batch_space
 from pipeline.arm import MEASURED_JOINTS, N_JOINTS, SHOULDER_CENTRE
 from pipeline.config import PARAMS_FILE, typed
 from pipeline.errors import ConfigError
-from pipeline.sim.allocation import allocate_forces, forces_to_actions
+from pipeline.sim.allocation import allocate_forces, forces_to_actions, tremor_axis_weights
 from pipeline.sim.anatomy import JointDynamics
 from pipeline.sim.baselines import OBSERVATION_NEEDED, make_controller
 from pipeline.sim.exo import CableExo
@@ -157,6 +158,7 @@ class EnvConfig:
     drift: str = "torque"  # the reward's drift: torque (d = K⁻¹·s) | deviation (d = v, the slow deviation; docstring)
     action: str = "force"  # force: cable forces (the paper's) | torque: joint torques, allocated (module docstring)
     allocation_iterations: int = 30  # projected-gradient iterations of the torque action's allocation
+    axis_balance: float = 1.0  # γ: the allocation weighs tremor axis i's squared residual by (τ_ref/τ_max,i)^(2γ)
     residual: str = "none"  # none | classical | predictive | baseline: the controller the action is added to
     residual_scale: float = 0.5  # ρ: the policy's action a adds ρ·a to the baseline's action a_base ∈ [−1, 1]
     observation: ObservationConfig = field(default_factory=ObservationConfig)
@@ -174,6 +176,8 @@ class EnvConfig:
             raise ValueError(f"env.action must be one of {ACTIONS}, got {self.action!r}")
         if self.allocation_iterations < 1:
             raise ValueError("env.allocation_iterations must be >= 1")
+        if not 0 <= self.axis_balance <= 1:
+            raise ValueError(f"env.axis_balance must be in [0, 1], got {self.axis_balance}")
         if self.residual not in RESIDUAL_BASES:
             raise ValueError(f"env.residual must be one of {RESIDUAL_BASES}, got {self.residual!r}")
         need = OBSERVATION_NEEDED.get(self.residual)
@@ -310,6 +314,8 @@ class TremorExoVectorEnv(VectorEnv):
         self.nominal_anatomy = phys.anatomy.matrices()
         self.tremor = TremorGenerator(phys.tremor, self.patient.axis_scale(np.asarray(phys.tremor.max_torque)) if on_patient else None)
         self.max_tremor_torque = self.tremor.max_torque
+        self.axis_weights = tremor_axis_weights(self.tremor.max_torque * self.tremor.axis_scale, self.tremor_mask,
+                                                cfg.axis_balance)
         on_forearm = np.isin(self.exo.attachment_body, FOREARM_BODIES)
         elbow, shoulder = self.f_max[on_forearm], self.f_max[~on_forearm]
         self.reward_fn = Reward(
@@ -523,7 +529,7 @@ class TremorExoVectorEnv(VectorEnv):
         """
         target = np.clip(np.asarray(torque_actions, dtype=float), -1.0, 1.0) * self.max_tremor_torque
         f = allocate_forces(self.exo.torque_matrix(self.device_pose()), target, self.tremor_mask, self.f_max,
-                            iterations=self.config.allocation_iterations)
+                            iterations=self.config.allocation_iterations, axis_weights=self.axis_weights)
         return forces_to_actions(f, self.f_max)
 
     def device_pose(self) -> np.ndarray:

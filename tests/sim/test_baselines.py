@@ -7,7 +7,7 @@ import pytest
 from scipy.optimize import lsq_linear
 from scipy.signal import welch
 
-from pipeline.sim.allocation import allocate_forces
+from pipeline.sim.allocation import allocate_forces, tremor_axis_weights
 from pipeline.sim.baselines import make_controller
 from pipeline.sim.references import load_references, make_reference_parquet
 from pipeline.sim.vector_env import make_vector_env
@@ -21,15 +21,16 @@ def refs(tmp_path_factory):
     return load_references([path])
 
 
-def test_allocation_matches_scipy_bounded_least_squares():
+@pytest.mark.parametrize("axis_weights", [None, np.array([1.0, 1, 1, 9.0, 1, 1, 1])])
+def test_allocation_matches_scipy_bounded_least_squares(axis_weights):
     rng = np.random.default_rng(0)
     n, lam, mu = 16, 0.3, 1e-4
     f_max = np.array([20.0, 20.0, 40, 40, 40, 40, 40])
     m = rng.normal(0, 0.05, (n, 7, 7))
     tau = rng.normal(0, 2.0, (n, 7))
     mask = np.array([1, 0, 0, 1, 0, 0, 0], bool)
-    forces = allocate_forces(m, tau, mask, f_max, lam, mu, iterations=400)
-    w = np.where(mask, 1.0, lam)
+    forces = allocate_forces(m, tau, mask, f_max, lam, mu, iterations=400, axis_weights=axis_weights)
+    w = np.where(mask, 1.0 if axis_weights is None else axis_weights, lam)
     for i in range(n):
         a = np.vstack([np.sqrt(w)[:, None] * m[i] * f_max, np.sqrt(mu) * np.eye(7)])
         b = np.concatenate([np.sqrt(w) * tau[i] * mask, np.zeros(7)])
@@ -39,13 +40,25 @@ def test_allocation_matches_scipy_bounded_least_squares():
         assert np.all(forces[i] >= 0) and np.all(forces[i] <= f_max + 1e-12)
 
 
+def test_tremor_axis_weights_count_each_axis_against_its_own_tremor():
+    max_torque = np.array([10.0, 5.0, 2.5, 5.0, 5.0, 0.5, 0.5])
+    sfe_seir = np.array([1, 0, 1, 0, 0, 0, 0], bool)
+    assert tremor_axis_weights(max_torque, sfe_seir, 0.0) is None  # in N·m: every weight 1
+    np.testing.assert_allclose(tremor_axis_weights(max_torque, sfe_seir, 1.0)[[0, 2]], [1.0, 16.0])
+    np.testing.assert_allclose(tremor_axis_weights(max_torque, sfe_seir, 0.5)[[0, 2]], [1.0, 4.0])
+    for axis in range(4):  # one tremor axis: its weight is 1 whatever the balance
+        single = np.eye(7, dtype=bool)[axis]
+        assert tremor_axis_weights(max_torque, single, 1.0)[axis] == 1.0
+
+
 def _band_power(x):
     f, p = welch(x, fs=40.0, axis=0, nperseg=64)
     return p[(f >= 3) & (f <= 13)].sum(axis=0)
 
 
-def _run(refs, name, mode, steps=199, case="EFE"):
-    env = make_vector_env(refs, {"env": {"observation": {"mode": mode}}}, 2, ranges="test", seed=7, case=case, assignment="fixed")
+def _run(refs, name, mode, steps=199, case="EFE", axis_balance=1.0, axis=EFE):
+    env = make_vector_env(refs, {"env": {"observation": {"mode": mode}, "axis_balance": axis_balance}}, 2, ranges="test",
+                          seed=7, case=case, assignment="fixed")
     ctrl = make_controller(name, env)
     if name != "oracle":
         env.privileged = None  # only the oracle may look: any other call fails
@@ -55,8 +68,8 @@ def _run(refs, name, mode, steps=199, case="EFE"):
         a = ctrl.act(obs, env)
         assert a.shape == (2, 7) and np.all(np.abs(a) <= 1.0)
         obs, r, te, tr, info = env.step(a)
-        dev.append(info["deviation"][:, EFE])
-        free.append(info["deviation_free"][:, EFE])
+        dev.append(info["deviation"][:, axis])
+        free.append(info["deviation_free"][:, axis])
         tremor.append(info["tremor_torque"])
     return 1.0 - _band_power(np.array(dev)[40:]) / _band_power(np.array(free)[40:]), np.array(tremor)
 
@@ -80,6 +93,15 @@ def test_oracle_and_classical_suppress_elbow_tremor(refs):
 def test_predictive_suppresses_elbow_tremor_from_the_paper_observation_alone(refs):
     red_predictive, _ = _run(refs, "predictive", "paper")  # env.privileged is disabled in _run
     assert np.all(red_predictive > 0.5), red_predictive  # the oracle's threshold, without its privileges
+
+
+def test_axis_balance_keeps_the_smaller_tremor_axis_from_being_amplified(refs):
+    """SFE's tremor torque is 4 times SEIR's: weighed in N·m (balance 0) the allocation cancels SFE at
+    SEIR's expense and amplifies it; weighed against each axis' own tremor (balance 1) it suppresses it."""
+    seir = 2
+    red = {b: _run(refs, "predictive", "paper", case="SFE-SEIR", axis_balance=b, axis=seir)[0] for b in (0.0, 1.0)}
+    assert red[0.0].min() < 0, red  # amplified on at least one episode
+    assert np.all(red[1.0] > 0.3), red
 
 
 def test_predictive_needs_the_paper_observation(refs):

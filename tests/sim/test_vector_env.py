@@ -354,3 +354,15 @@ def test_residual_needs_its_baselines_observation_and_force_actions():
     assert EnvConfig(residual="baseline").residual_base == "predictive"
     assert EnvConfig(residual="baseline", observation=ObservationConfig(mode="sensor")).residual_base == "classical"
     assert EnvConfig().residual_base == "none"
+
+
+@pytest.mark.parametrize("balance", [-0.5, 1.5])
+def test_axis_balance_outside_zero_to_one_is_refused(balance):
+    with pytest.raises(ValueError, match="axis_balance must be in"):
+        EnvConfig(axis_balance=balance)
+
+
+def test_env_gives_its_allocations_the_tremor_axes_weights(refs):
+    env = make_vector_env(refs, {"env": {"axis_balance": 1.0}}, 2, case="SFE-SEIR")
+    np.testing.assert_allclose(env.axis_weights[[0, 2]], [1.0, 16.0])  # τ_max SFE 10, SEIR 2.5 N·m
+    assert make_vector_env(refs, {"env": {"axis_balance": 0.0}}, 2, case="SFE-SEIR").axis_weights is None

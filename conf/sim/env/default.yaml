@@ -7,6 +7,8 @@ slow_torque_hz: 1.0       # cutoff of the first-order low-pass of the exoskeleto
 drift: torque             # the reward's drift: torque (K⁻¹ of the low-passed exo torque) | deviation (the low-passed deviation)
 action: force             # force: one per cable (the paper's) | torque: joint torques on the tremor axes, allocated
 allocation_iterations: 30  # projected-gradient iterations of that allocation (torque actions)
+axis_balance: 1.0         # γ of every allocation (baselines, residual base, torque actions): tremor axis i's squared
+                          # residual weighs (τ_ref/τ_max,i)^(2γ); 1: relative to its own tremor, 0: in N·m
 residual: none            # none | classical (sensor obs.) | predictive (paper obs.) | baseline (the mode's): action = residual on it
 residual_scale: 0.5       # ρ: the command is the baseline's action + ρ × the policy's (force actions, in [−1, 1])
 observation:
