@@ -162,6 +162,7 @@ def test_a_residual_model_names_its_baseline_and_the_baselines_run_alone(tmp_pat
                           env, {"case": "EFE", "axes": "EFE"})
     ctrl = TorchScriptController(out / "controller.pt", obs_dim, env.f_max, "force", "predictive")
     assert ctrl.meta["residual"] == "predictive" and ctrl.meta["residual_scale"] == 0.3
+    assert ctrl.meta["axis_balance"] == sim.env.axis_balance  # the base's allocation
     with pytest.raises(ModelError, match="residual on the 'predictive' baseline, the environment's is 'none'"):
         TorchScriptController(out / "controller.pt", obs_dim, env.f_max, "force")
     assert sim_for("td7", residual_sim).env.residual == "predictive"
