@@ -142,10 +142,10 @@ def write_model_dir(path: str | Path, modules: dict[str, nn.Module], env: Any, r
     residual = getattr(getattr(base, "config", None), "residual_base", "none")
     if residual != "none":
         meta["residual"], meta["residual_scale"] = residual, float(base.config.residual_scale)
-    if torque or residual != "none":  # the device's allocation shapes what the policy's output does
-        meta["axis_balance"] = float(base.config.axis_balance)
         meta["output"] = (f"a residual a = 2·out/f_max_N − 1 on the {residual} baseline's cable-force action a_base: "
                           f"the command is clip(a_base + residual_scale·a, −1, 1)")
+    if torque or residual != "none":  # the device's allocation shapes what the policy's output does
+        meta["axis_balance"] = float(base.config.axis_balance)
     path = Path(path)
     with atomic_dir(path) as tmp:
         torch.save(modules["actor"].state_dict(), tmp / ACTOR_FILE)

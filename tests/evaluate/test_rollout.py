@@ -134,6 +134,8 @@ def test_a_joint_torque_model_outputs_torques_and_is_refused_by_a_force_env(tmp_
                           env, {"case": "EFE", "axes": "EFE"})
     ctrl = TorchScriptController(out / "controller.pt", obs_dim, env.f_max, "torque")
     assert ctrl.meta["action"] == "torque" and ctrl.meta["torque_scale_Nm"] == [0, 0, 0, 5.0, 0, 0, 0]
+    assert ctrl.meta["output"].startswith("joint torques") and "residual" not in ctrl.meta
+    assert ctrl.meta["axis_balance"] == torque_sim.env.axis_balance
     obs, _ = env.reset(seed=1)
     torques = ctrl.module(torch.as_tensor(obs)).numpy()
     assert np.all(torques[:, [0, 1, 2, 4, 5, 6]] == 0) and np.all(np.abs(torques[:, 3]) <= 5.0)
