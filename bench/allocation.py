@@ -24,12 +24,10 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 from bench.env import _references  # noqa: E402
+from bench.reward import episode_rows  # noqa: E402
 from pipeline.config import compose, load_params  # noqa: E402
 from pipeline.evaluate.config import EvaluateConfig  # noqa: E402
-from pipeline.evaluate.episode import episode_metrics  # noqa: E402
-from pipeline.evaluate.rollout import make_env, run_round  # noqa: E402
 from pipeline.evaluate.run import sim_for  # noqa: E402
-from pipeline.sim.baselines import make_controller  # noqa: E402
 from pipeline.sim.vector_env import sim_parts  # noqa: E402
 from pipeline.study.config import all_cases  # noqa: E402
 
@@ -39,10 +37,7 @@ CONTROLLERS = ("oracle", "predictive", "classical")
 
 def per_axis(refs, sim, case: str, name: str, cfg: EvaluateConfig, seeds: int) -> tuple[dict[str, float], float]:
     """Median power removed (%) per tremor axis of ``case`` and ``mean``, and the median deviation (deg)."""
-    env = make_env(refs, sim, case, cfg)
-    ctrl = make_controller(name, env)
-    rows = [episode_metrics(ep, cfg) for s in range(seeds)
-            for ep in run_round(env, ctrl, cfg.seed + s, name, case, s, refs)]
+    rows = episode_rows(refs, sim, case, name, cfg, seeds)
     power = {axis: float(np.median([r[f"power_reduction_pct_{axis}"] for r in rows])) for axis in case.split("-")}
     power["mean"] = float(np.median([r["power_reduction_pct"] for r in rows]))
     return power, float(np.median([r["voluntary_deviation_deg"] for r in rows]))

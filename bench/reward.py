@@ -58,12 +58,17 @@ def reward_per_step(refs, sim, case: str, name: str, cfg: EvaluateConfig, seeds:
     return total / steps
 
 
-def power_and_deviation(refs, sim, case: str, name: str, cfg: EvaluateConfig, seeds: int, **kw) -> tuple[float, float]:
-    """Median tremor-band power removed (%, mean over the case's axes) and voluntary deviation (deg)."""
+def episode_rows(refs, sim, case: str, name: str, cfg: EvaluateConfig, seeds: int, **kw) -> list[dict]:
+    """The evaluation's metrics of every episode of controller ``name``: ``seeds`` rounds of one per recording."""
     env = make_env(refs, sim, case, cfg)
     ctrl = make_controller(name, env, **kw)
-    rows = [episode_metrics(ep, cfg) for s in range(seeds)
+    return [episode_metrics(ep, cfg) for s in range(seeds)
             for ep in run_round(env, ctrl, cfg.seed + s, name, case, s, refs)]
+
+
+def power_and_deviation(refs, sim, case: str, name: str, cfg: EvaluateConfig, seeds: int, **kw) -> tuple[float, float]:
+    """Median tremor-band power removed (%, mean over the case's axes) and voluntary deviation (deg)."""
+    rows = episode_rows(refs, sim, case, name, cfg, seeds, **kw)
     return (float(np.median([r["power_reduction_pct"] for r in rows])),
             float(np.median([r["voluntary_deviation_deg"] for r in rows])))
 
