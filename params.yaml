@@ -97,6 +97,7 @@ sim:
     axis_balance: 1.0
     residual: none
     residual_scale: 0.5
+    residual_tremor_ref: 0.0
     observation: {mode: paper, force_history: 3, tremor_history: 6, pose_history: 2, sensor_history: 4,
       angle_noise_deg: 0.5, rate_noise: 0.02, slow_torque: true}
     reward: {w_axis: 0.5, w_torque: 0.9, w_force: 0.25, w_smooth: 0.05, w_unwanted: 1.0, torque_eps: 0.05,

@@ -1,8 +1,10 @@
 # @package _global_
 # The study with TD7 as a residual on each observation's baseline (docs/results.md, "Residual
 # control"): the predictive controller with the paper observation, the classical one with the
-# sensor observation; the policy moves each cable within ±5 % of its range around the baseline's
-# command (residual_scale 0.1), and the reward's drift term is on the arm's slow deviation:
+# sensor observation. The policy's room around the baseline's command follows the case's tremor:
+# ρ = 0.1 per 10 N·m of its largest peak tremor torque (each cable within ±5 % of its range where
+# SFE trembles, ±2.5 % on SAA or EFE, ±1.25 % on SEIR alone), and the reward's drift term is on the
+# arm's slow deviation:
 #   dvc exp run -S experiment=residual
 defaults:
   - /experiment/study
@@ -11,4 +13,5 @@ sim:
   env:
     residual: baseline
     residual_scale: 0.1
+    residual_tremor_ref: 10.0
     drift: deviation

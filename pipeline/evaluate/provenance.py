@@ -93,7 +93,9 @@ def describe(params: Mapping[str, Any], root: Path = Path("."), conf_dir: Path =
         action=(f"{env.get('action', 'force')} actions, {env.get('drift', 'torque')} drift"
                 + ("" if env.get("residual", "none") == "none"
                    else f", a residual on {_RESIDUAL.get(env['residual'], env['residual'])} "
-                        f"(scale {env.get('residual_scale')})")),
+                        f"(scale {env.get('residual_scale')}"
+                        + (f" per {env['residual_tremor_ref']:g} N·m of the case's peak tremor torque"
+                           if env.get("residual_tremor_ref", 0) > 0 else "") + ")")),
         agent=agent_preset(params.get("agent", {}), conf_dir),
         budget=budget,
         reward=dict(sim.get("env", {}).get("reward", {})),

@@ -52,7 +52,10 @@ command; ``classical`` (sensor observation) or ``predictive`` (paper observation
 controller of ``pipeline.sim.baselines`` runs inside the environment on the observation the policy
 gets, and the command is its action plus ``residual_scale`` × the policy's, a_base + ρ·a, clipped to
 [−1, 1]: a zero action reproduces the baseline exactly, and the policy learns what to change
-(residual policy learning, Silver et al. 2018; Johannink et al. 2019).
+(residual policy learning, Silver et al. 2018; Johannink et al. 2019). With ``residual_tremor_ref``
+τ₀ > 0 (N·m) ρ is per τ₀ of tremor: the case's ρ (``residual_authority``) is residual_scale ×
+τ_case/τ₀, τ_case the largest peak tremor torque among the case's axes (the patient's scale
+included), so that the policy's room around the baseline follows the tremor it corrects.
 
 Autoreset (``autoreset_mode``, gymnasium's modes; ``metadata["autoreset_mode"]`` says which):
 
@@ -94,7 +97,8 @@ Public, non-privileged attributes controllers may read: ``num_envs``, ``dt`` (s)
 ``n_cables``, ``tremor_mask`` [7] bool, ``case``, ``episode_step`` [N], ``exo`` (the nominal cable
 geometry), ``nominal_anatomy`` (I, D, K), ``compliance`` (K⁻¹ of it), ``slow_alpha`` (the slow torque's
 low-pass factor α), ``max_tremor_torque`` [7] N·m, ``axis_weights`` (the allocations' weights of the
-tremor axes, ``sim.env.axis_balance``; None: all 1), ``obs_buffer`` (``view(obs,
+tremor axes, ``sim.env.axis_balance``; None: all 1), ``residual_authority`` (the residual's ρ of this
+case), ``obs_buffer`` (``view(obs,
 block)``), ``observation_layout()``, ``config`` (EnvConfig), ``device_pose()`` (the pose the device knows).
 ``forces(actions)`` maps actions to N.
 
@@ -161,6 +165,7 @@ class EnvConfig:
     axis_balance: float = 1.0  # γ: the allocation weighs tremor axis i's squared residual by (τ_ref/τ_max,i)^(2γ)
     residual: str = "none"  # none | classical | predictive | baseline: the controller the action is added to
     residual_scale: float = 0.5  # ρ: the policy's action a adds ρ·a to the baseline's action a_base ∈ [−1, 1]
+    residual_tremor_ref: float = 0.0  # N·m; > 0: ρ is per this much tremor, scaled by the case's peak tremor torque
     observation: ObservationConfig = field(default_factory=ObservationConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
 
@@ -187,6 +192,8 @@ class EnvConfig:
             raise ValueError(f"env.residual={self.residual} needs env.action=force (a residual on the baseline's forces)")
         if self.residual_scale <= 0:
             raise ValueError("env.residual_scale must be > 0")
+        if self.residual_tremor_ref < 0:
+            raise ValueError("env.residual_tremor_ref must be >= 0 (0: residual_scale is a fraction of the cable range)")
 
     @property
     def residual_base(self) -> str:
@@ -314,8 +321,11 @@ class TremorExoVectorEnv(VectorEnv):
         self.nominal_anatomy = phys.anatomy.matrices()
         self.tremor = TremorGenerator(phys.tremor, self.patient.axis_scale(np.asarray(phys.tremor.max_torque)) if on_patient else None)
         self.max_tremor_torque = self.tremor.max_torque
-        self.axis_weights = tremor_axis_weights(self.tremor.max_torque * self.tremor.axis_scale, self.tremor_mask,
-                                                cfg.axis_balance)
+        peak_torque = self.tremor.max_torque * self.tremor.axis_scale  # N·m per joint, the patient's scale included
+        self.axis_weights = tremor_axis_weights(peak_torque, self.tremor_mask, cfg.axis_balance)
+        self.residual_authority = cfg.residual_scale  # ρ of this case (sim.env.residual_tremor_ref)
+        if cfg.residual_tremor_ref > 0:
+            self.residual_authority *= float(peak_torque[self.tremor_mask].max()) / cfg.residual_tremor_ref
         on_forearm = np.isin(self.exo.attachment_body, FOREARM_BODIES)
         elbow, shoulder = self.f_max[on_forearm], self.f_max[~on_forearm]
         self.reward_fn = Reward(
@@ -389,7 +399,7 @@ class TremorExoVectorEnv(VectorEnv):
         self.residual_base = None  # the baseline inside the environment (sim.env.residual)
         if cfg.residual_base != "none":
             self.residual_base = make_controller(cfg.residual_base, self)
-            self._residual_scale = np.full((n, nc), cfg.residual_scale, dtype=np.float32)
+            self._residual_scale = np.full((n, nc), self.residual_authority, dtype=np.float32)
 
     # ----------------------------------------------------------------------------------- seeding
     def _episode_rng(self, i: int) -> np.random.Generator:

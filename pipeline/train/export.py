@@ -141,7 +141,10 @@ def write_model_dir(path: str | Path, modules: dict[str, nn.Module], env: Any, r
         meta["torque_scale_Nm"] = torque_scale.tolist()
     residual = getattr(getattr(base, "config", None), "residual_base", "none")
     if residual != "none":
-        meta["residual"], meta["residual_scale"] = residual, float(base.config.residual_scale)
+        meta["residual"] = residual
+        meta["residual_scale"] = float(getattr(base, "residual_authority", base.config.residual_scale))  # this case's ρ
+        if base.config.residual_tremor_ref > 0:
+            meta["residual_tremor_ref_Nm"] = float(base.config.residual_tremor_ref)
         meta["output"] = (f"a residual a = 2·out/f_max_N − 1 on the {residual} baseline's cable-force action a_base: "
                           f"the command is clip(a_base + residual_scale·a, −1, 1)")
     if torque or residual != "none":  # the device's allocation shapes what the policy's output does

@@ -165,6 +165,15 @@ def test_a_residual_model_names_its_baseline_and_the_baselines_run_alone(tmp_pat
     ctrl = TorchScriptController(out / "controller.pt", obs_dim, env.f_max, "force", "predictive")
     assert ctrl.meta["residual"] == "predictive" and ctrl.meta["residual_scale"] == 0.3
     assert ctrl.meta["axis_balance"] == sim.env.axis_balance  # the base's allocation
+    assert "residual_tremor_ref_Nm" not in ctrl.meta
+    per_tremor = dataclasses.replace(sim, env=dataclasses.replace(residual_sim.env, residual_tremor_ref=20.0))
+    env = make_vector_env(references, per_tremor, case="EFE")
+    out = write_model_dir(tmp_path / "per_tremor", {"encoder": _Encoder(obs_dim, 8), "actor": _Actor(obs_dim, 8, 7)},
+                          env, {"case": "EFE", "axes": "EFE"})
+    meta = TorchScriptController(out / "controller.pt", obs_dim, env.f_max, "force", "predictive").meta
+    assert meta["residual_tremor_ref_Nm"] == 20.0  # the command's ρ is this case's: 0.3 × EFE's peak / 20 N·m
+    efe_peak = float(env.tremor.max_torque[3] * env.tremor.axis_scale[3])
+    assert meta["residual_scale"] == pytest.approx(0.3 * efe_peak / 20.0) != 0.3
     with pytest.raises(ModelError, match="residual on the 'predictive' baseline, the environment's is 'none'"):
         TorchScriptController(out / "controller.pt", obs_dim, env.f_max, "force")
     assert sim_for("td7", residual_sim).env.residual == "predictive"

@@ -340,6 +340,29 @@ def test_residual_adds_the_policy_action_to_the_baseline_inside_the_environment(
     assert np.abs(info_r["forces"]).max() > 0.0
 
 
+def test_residual_tremor_ref_scales_the_residual_with_the_cases_peak_tremor_torque(refs):
+    env_cfg = {"residual": "predictive", "residual_scale": 0.2, "residual_tremor_ref": 10.0}
+    peaks = {}
+    for case in ("SFE", "SEIR", "SAA-SEIR"):
+        env = make_vector_env(refs, {"env": env_cfg}, 2, case=case)
+        peaks[case] = float((env.tremor.max_torque * env.tremor.axis_scale)[env.tremor_mask].max())
+        assert env.residual_authority == pytest.approx(0.2 * peaks[case] / 10.0)
+        np.testing.assert_allclose(env._residual_scale, env.residual_authority)
+    assert peaks["SEIR"] < peaks["SAA-SEIR"] < peaks["SFE"]  # the largest of the case's axes
+    fixed = make_vector_env(refs, {"env": {**env_cfg, "residual_tremor_ref": 0.0}}, 2, case="SEIR")
+    assert fixed.residual_authority == 0.2  # 0: ρ is a fraction of each cable's range, whatever the case
+    nudge = np.zeros((2, 7), np.float32)
+    nudge[:, 2] = 1.0
+    scaled = make_vector_env(refs, {"env": env_cfg}, 2, case="SEIR")
+    for e in (fixed, scaled):
+        e.reset(seed=3)
+    gap = fixed.residual_actions(nudge) - scaled.residual_actions(nudge)  # the same baseline, two authorities
+    np.testing.assert_allclose(gap[:, 2], 0.2 - scaled.residual_authority, rtol=1e-5)
+    np.testing.assert_allclose(np.delete(gap, 2, axis=1), 0.0, atol=1e-6)
+    with pytest.raises(ValueError, match="residual_tremor_ref must be >= 0"):
+        EnvConfig(residual="predictive", residual_tremor_ref=-1.0)
+
+
 def test_residual_needs_its_baselines_observation_and_force_actions():
     with pytest.raises(ValueError, match="observation.mode=sensor"):
         EnvConfig(residual="classical")

@@ -87,8 +87,9 @@ def test_target_checks_single_axis_and_several_axes():
 def test_experiment_residual_is_the_study_with_the_residual_switches_only():
     residual, study = compose(["experiment=residual"]), compose(["experiment=study"])
     env = residual["sim"]["env"]
-    assert (env["residual"], env["residual_scale"], env["drift"]) == ("baseline", 0.1, "deviation")
-    for key in ("residual", "residual_scale", "drift"):
+    assert (env["residual"], env["residual_scale"], env["residual_tremor_ref"], env["drift"]) == (
+        "baseline", 0.1, 10.0, "deviation")
+    for key in ("residual", "residual_scale", "residual_tremor_ref", "drift"):
         study["sim"]["env"][key] = env[key]
     assert residual == study
 

@@ -11,6 +11,7 @@ axis_balance: 1.0         # γ of every allocation (baselines, residual base, to
                           # residual weighs (τ_ref/τ_max,i)^(2γ); 1: relative to its own tremor, 0: in N·m
 residual: none            # none | classical (sensor obs.) | predictive (paper obs.) | baseline (the mode's): action = residual on it
 residual_scale: 0.5       # ρ: the command is the baseline's action + ρ × the policy's (force actions, in [−1, 1])
+residual_tremor_ref: 0.0  # N·m; > 0: ρ is per this much tremor, × the case's largest peak tremor torque (0: fixed ρ)
 observation:
   mode: paper             # paper | sensor
   force_history: 3        # samples of delivered cable force
