@@ -173,7 +173,8 @@ def test_a_residual_model_names_its_baseline_and_the_baselines_run_alone(tmp_pat
     meta = TorchScriptController(out / "controller.pt", obs_dim, env.f_max, "force", "predictive").meta
     assert meta["residual_tremor_ref_Nm"] == 20.0  # the command's ρ is this case's: 0.3 × EFE's peak / 20 N·m
     efe_peak = float(env.tremor.max_torque[3] * env.tremor.axis_scale[3])
-    assert meta["residual_scale"] == pytest.approx(0.3 * efe_peak / 20.0) != 0.3
+    assert meta["residual_scale"] == pytest.approx(0.3 * efe_peak / 20.0)
+    assert meta["residual_scale"] != 0.3  # not the config's residual_scale
     with pytest.raises(ModelError, match="residual on the 'predictive' baseline, the environment's is 'none'"):
         TorchScriptController(out / "controller.pt", obs_dim, env.f_max, "force")
     assert sim_for("td7", residual_sim).env.residual == "predictive"
