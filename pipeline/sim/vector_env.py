@@ -399,7 +399,6 @@ class TremorExoVectorEnv(VectorEnv):
         self.residual_base = None  # the baseline inside the environment (sim.env.residual)
         if cfg.residual_base != "none":
             self.residual_base = make_controller(cfg.residual_base, self)
-            self._residual_scale = np.full((n, nc), self.residual_authority, dtype=np.float32)
 
     # ----------------------------------------------------------------------------------- seeding
     def _episode_rng(self, i: int) -> np.random.Generator:
@@ -557,7 +556,7 @@ class TremorExoVectorEnv(VectorEnv):
         """The command a_base + ρ·a (``sim.env.residual``) for the policy's actions [N, n]: the
         baseline acts on the current observation (its state advances: call once per step)."""
         base = self.residual_base.act(self.obs_buffer.data, self)
-        return base + self._residual_scale * np.asarray(actions, dtype=np.float32)
+        return base + np.float32(self.residual_authority) * np.asarray(actions, dtype=np.float32)
 
     def step(self, actions: np.ndarray):
         mode = self.autoreset_mode

@@ -347,7 +347,6 @@ def test_residual_tremor_ref_scales_the_residual_with_the_cases_peak_tremor_torq
         env = make_vector_env(refs, {"env": env_cfg}, 2, case=case)
         peaks[case] = float((env.tremor.max_torque * env.tremor.axis_scale)[env.tremor_mask].max())
         assert env.residual_authority == pytest.approx(0.2 * peaks[case] / 10.0)
-        np.testing.assert_allclose(env._residual_scale, env.residual_authority)
     assert peaks["SEIR"] < peaks["SAA-SEIR"] < peaks["SFE"]  # the largest of the case's axes
     fixed = make_vector_env(refs, {"env": {**env_cfg, "residual_tremor_ref": 0.0}}, 2, case="SEIR")
     assert fixed.residual_authority == 0.2  # 0: ρ is a fraction of each cable's range, whatever the case
