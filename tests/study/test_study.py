@@ -84,13 +84,16 @@ def test_target_checks_single_axis_and_several_axes():
     assert target_checks("EFE", "sensor", missing)["≥ classical"] is None
 
 
-def test_experiment_residual_is_the_study_with_the_residual_switches_only():
+def test_experiment_residual_is_the_study_with_the_residual_and_reward_switches_only():
     residual, study = compose(["experiment=residual"]), compose(["experiment=study"])
-    env = residual["sim"]["env"]
-    assert (env["residual"], env["residual_scale"], env["residual_tremor_ref"], env["drift"]) == (
-        "baseline", 0.1, 10.0, "deviation")
-    for key in ("residual", "residual_scale", "residual_tremor_ref", "drift"):
+    env, reward = residual["sim"]["env"], residual["sim"]["env"]["reward"]
+    assert (env["residual"], env["residual_scale"], env["residual_tremor_ref"]) == ("baseline", 0.1, 10.0)
+    assert (reward["w_drift"], reward["unwanted_scale"]) == (0.0, 2.5)
+    assert study["sim"]["env"]["reward"]["w_drift"] > 0  # the preset switches the study's drift term off
+    for key in ("residual", "residual_scale", "residual_tremor_ref"):
         study["sim"]["env"][key] = env[key]
+    for key in ("w_drift", "unwanted_scale"):
+        study["sim"]["env"]["reward"][key] = reward[key]
     assert residual == study
 
 
