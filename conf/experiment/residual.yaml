@@ -5,7 +5,7 @@
 # ρ = 0.1 per 10 N·m of its largest peak tremor torque (each cable within ±5 % of its range where
 # SFE trembles, ±2.5 % on SAA or EFE, ±1.25 % on SEIR alone). The reward pays for suppression:
 # no drift term, and the interference term at the paper's scale (s_u = 2.5 N·m), under which the
-# baseline's suppression earns more than zero force on every axis:
+# baseline's suppression earns more than zero force on every single axis:
 #   dvc exp run -S experiment=residual
 defaults:
   - /experiment/study
