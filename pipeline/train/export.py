@@ -142,7 +142,7 @@ def write_model_dir(path: str | Path, modules: dict[str, nn.Module], env: Any, r
     residual = getattr(getattr(base, "config", None), "residual_base", "none")
     if residual != "none":
         meta["residual"] = residual
-        meta["residual_scale"] = float(getattr(base, "residual_authority", base.config.residual_scale))  # this case's ρ
+        meta["residual_scale"] = float(base.residual_authority)  # this case's ρ (sim.env.residual_tremor_ref)
         if base.config.residual_tremor_ref > 0:
             meta["residual_tremor_ref_Nm"] = float(base.config.residual_tremor_ref)
         meta["output"] = (f"a residual a = 2·out/f_max_N − 1 on the {residual} baseline's cable-force action a_base: "
