@@ -222,8 +222,11 @@ def test_interrupted_training_leaves_no_corrupt_output_and_resumes(reproduced: P
     reproduced.set_param("train.steps", 16000)  # long enough to be interrupted after a checkpoint (≈ 15 s)
     state = root / "checkpoints" / "EFE" / "state.pt"
     env = {**reproduced.env, "PYTHONPATH": str(root)}
+    # SIGINT's default action in the child, as in a terminal: a runner that starts the tests in the
+    # background (SIGINT ignored, which exec inherits) must not make the training deaf to Ctrl-C
     proc = subprocess.Popen(["dvc", "repro", "train@EFE"], cwd=root, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 300
     while not state.exists() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.2)
