@@ -28,7 +28,7 @@ from bench.reward import episode_rows  # noqa: E402
 from pipeline.config import compose, load_params  # noqa: E402
 from pipeline.evaluate.config import EvaluateConfig  # noqa: E402
 from pipeline.evaluate.run import sim_for  # noqa: E402
-from pipeline.sim.vector_env import sim_parts  # noqa: E402
+from pipeline.sim.env_config import sim_parts  # noqa: E402
 from pipeline.study.config import all_cases  # noqa: E402
 
 BALANCES = (0.0, 0.5, 1.0)

@@ -33,7 +33,7 @@ from pipeline.evaluate.config import EvaluateConfig  # noqa: E402
 from pipeline.evaluate.episode import episode_metrics  # noqa: E402
 from pipeline.evaluate.rollout import make_env, run_round  # noqa: E402
 from pipeline.evaluate.run import sim_for  # noqa: E402
-from pipeline.sim.vector_env import sim_parts  # noqa: E402
+from pipeline.sim.env_config import sim_parts  # noqa: E402
 from pipeline.sim.baselines import make_controller  # noqa: E402
 
 SINGLE_AXES = ("SFE", "SAA", "SEIR", "EFE")

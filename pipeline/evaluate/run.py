@@ -130,13 +130,13 @@ def reference_files(params: dict[str, Any], root: Path, source: str | Path) -> l
 
 
 def sim_for(controller: str, sim: Any) -> Any:
-    """The typed ``sim`` config (``pipeline.sim.vector_env.SimParts``) for a controller's environment:
+    """The typed ``sim`` config (``pipeline.sim.env_config.SimParts``) for a controller's environment:
     recording i in env i; the baselines command cable forces (``action: force``, no residual), the
     classical controller reads only the sensor observation, the predictive one the paper's. Physics,
     randomisation and seeds are unchanged, so the episodes stay paired. ``sim``: the params.yaml
     section (parsed here) or SimParts (parsed once, reused: parsing costs ~1 s)."""
     from pipeline.sim.baselines import OBSERVATION_NEEDED
-    from pipeline.sim.vector_env import sim_parts
+    from pipeline.sim.env_config import sim_parts
 
     parts = sim_parts(sim)
     env = dataclasses.replace(parts.env, assignment="fixed")
@@ -227,7 +227,7 @@ def evaluate_case(
     if cfg.plot_episode >= cfg.episodes_per_recording:
         raise ConfigError(source, f"evaluate.plot_episode={cfg.plot_episode} must be < episodes_per_recording={cfg.episodes_per_recording}")
     try:
-        from pipeline.sim.vector_env import sim_parts
+        from pipeline.sim.env_config import sim_parts
 
         sim = sim_parts(params.get("sim", {}) or {})
     except ValueError as exc:

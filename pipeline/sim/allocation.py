@@ -2,7 +2,7 @@
 
 The oracle and the classical controller allocate the torque they want against the tremor with it,
 and the environment's ``torque`` action mode allocates the policy's joint torques with it
-(``pipeline.sim.vector_env``): forces F ∈ [0, F_max] that produce a target torque on the tremor axes
+(``pipeline.sim.actions``): forces F ∈ [0, F_max] that produce a target torque on the tremor axes
 while keeping the torque on the other joints and the effort small.
 """
 

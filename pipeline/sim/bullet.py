@@ -8,7 +8,7 @@ renderer (ER_TINY_RENDERER), every cable segment drawn as a line, its colour ``c
 its force (grey at 0, yellow at F_max/2, red at F_max), hidden where the arm or torso is in front
 of it. ``ArmScene(..., show_exo=False)`` draws the bare arm (no markers, no cables).
 ``fit_camera(points, aspect)`` frames a set of points; ``BulletRenderer(physics_config)`` is the
-environment's lazy wrapper: ``render(q, forces)``, ``close()``.
+environment's lazy wrapper: ``render(q, forces, shifts)``, ``close()``.
 """
 
 from __future__ import annotations
@@ -197,18 +197,24 @@ def _draw_line(image, depth, clip_from_world, a, b, colour, radius: int) -> None
 
 
 class BulletRenderer:
-    """Frames for ``env.render()``: an ``ArmScene`` of the configured layout, created on first use."""
+    """Frames for ``env.render()``: an ``ArmScene`` of the configured layout, created on first use and
+    rebuilt when the attachment shifts change (a new episode moved the attachments)."""
 
     def __init__(self, physics: PhysicsConfig | None = None, width: int = 320, height: int = 240):
         self.physics = physics or PhysicsConfig()
         self.width, self.height = width, height
         self._scene: ArmScene | None = None
+        self._shifts: np.ndarray | None = None
 
-    def render(self, q: np.ndarray, forces: np.ndarray | None = None) -> np.ndarray:
-        """RGB uint8 [height, width, 3] at pose q [7] rad (reference + deviation) with cable forces [n] N."""
+    def render(self, q: np.ndarray, forces: np.ndarray | None = None, shifts: np.ndarray | None = None) -> np.ndarray:
+        """RGB uint8 [height, width, 3] at pose q [7] rad (reference + deviation) with cable forces [n] N
+        and attachment shifts [n, 3] m (None: none)."""
+        shifts = np.zeros((0, 3)) if shifts is None else np.array(shifts, dtype=float)  # [0, 3]: none
+        if self._scene is not None and not np.array_equal(shifts, self._shifts):
+            self.close()
         if self._scene is None:
             exo = CableExo(self.physics.exo, self.physics.body.hand_length)
-            self._scene = ArmScene(exo, self.physics.body)
+            self._scene, self._shifts = ArmScene(exo, self.physics.body, shifts if len(shifts) else None), shifts
         return self._scene.render(q, forces, self.width, self.height)
 
     def close(self) -> None:

@@ -77,22 +77,23 @@ class TremorExoEnv(gym.Env):
     def step(self, action):
         self._action[0] = action
         s = self.core._advance(self._action)  # the core's step without its batched info: _first of it, built directly
-        state, joints = s.state[0], s.joints
+        p = s.physics
+        state, joints = p.state[0], p.joints
         info = {
-            "tremor_torque": s.tremor_torque[0],
-            "exo_torque": s.exo_torque[0],
+            "tremor_torque": p.tremor_torque[0],
+            "exo_torque": p.exo_torque[0],
             "deviation": state[0, :N_JOINTS],
             "deviation_free": state[1, :N_JOINTS],
-            "q_ref": s.q_ref[0],
-            "forces": s.forces[0],
+            "q_ref": p.q_ref[0],
+            "forces": p.forces[0],
             "hand_pos": joints[0, 3],
             "hand_pos_free": joints[1, 3],
             **self._per_episode(),
             "tremor_mask": self._mask.copy(),
-            "step": s.step.item(),
+            "step": p.step.item(),
             "reward_terms": dict(zip(TERMS, s.terms[0].tolist())),
         }
-        return s.obs[0], s.reward.item(), s.terminated.item(), s.truncated.item(), info
+        return s.obs[0], s.reward.item(), p.terminated.item(), p.truncated.item(), info
 
     def _per_episode(self) -> dict[str, Any]:
         """``_first`` of the core's per-episode info entries (redone only when the core resets).

@@ -16,21 +16,36 @@ d [N, 7] (rad, r_drift). The residual on an axis is
 | r_unwanted | exp(−Σ_U abs(τ_x,i)/s_u) − 1 ∈ (−1, 0] | eq. 17: exp(−Σ_U r_i/((F_e+F_s)/2)) | eq. 17 divides N·m by N and pays 1 for doing nothing; ours uses a torque scale s_u = ``unwanted_scale`` N·m and is 0 for no interference |
 | r_drift | exp(−Σ_j (d_j/d_0)²) − 1 ∈ (−1, 0], d = K⁻¹·s | none | the paper's terms pay only per-step cancellation; cables pull only, so cancelling a large tremor saturates asymmetrically and leaves a slow (DC) torque that drags the arm off its voluntary path (EFE K ≈ 8.7 N·m/rad, FPS K ≈ 0.76). s is the exoskeleton torque low-passed by the environment (first order, ``slow_torque_hz``, observed as the ``slow_torque`` block, so the term is Markov in the observation), K the nominal stiffness, d the static deviation s would hold (rad); d_0 = ``drift_scale_deg``. 0 without force |
 
-With ``sim.env.drift: deviation`` d is instead v, the arm's low-passed deviation from its voluntary
-path (``pipeline.sim.vector_env``): the term then pays no penalty for a cancellation that holds the
-arm on its path, and zero force pays for the free arm's own slow deviation (a return below 0).
 r_drift is ours (weight 0 in ``RewardConfig.paper()``). F_e, F_s: the elbow and shoulder actuator limits (the largest of each), as in the paper. Every term
 is 0 when the exoskeleton does nothing, so a zero-force policy earns a return of exactly 0 and
 anything above 0 is suppression paid for by effort, jerk and interference. The paper also weights
 r_axis twice (w_a inside eq. 13 and in eq. 12); we weight it once. Forces before the episode's
 first step are zero (the device starts relaxed).
+
+``EnvReward`` wires the reward into the environment's step (a ``pipeline.sim.plant.PlantStep``): its
+F_e and F_s are the limits of the cables attached on the forearm and of the others, and it chooses d
+by ``sim.env.drift``: ``torque`` — d = K⁻¹·s, the static deviation the low-passed exoskeleton
+torque would hold (what the exoskeleton's torque alone implies, leaking a fifth of a 5 Hz
+cancelling torque through the 1 Hz low-pass); ``deviation`` (ours) — v ← α·v + (1 − α)·q, the arm's
+deviation from its voluntary path low-passed by the same filter (0 at reset), the quantity the
+evaluation's voluntary deviation measures: the term then pays no penalty for a cancellation that
+holds the arm on its path, and zero force pays for the free arm's own slow deviation (a return
+below 0). The observation's ``slow_torque`` block holds K⁻¹·s in either case.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+from pipeline.arm import N_JOINTS
+from pipeline.sim.kinematics import FOREARM_BODIES
+
+if TYPE_CHECKING:
+    from pipeline.sim.exo import CableExo
+    from pipeline.sim.plant import PlantStep
 
 # The order of ``compute``'s rows: the exp-shaped terms last and side by side (one exp for all of them).
 TERMS: tuple[str, ...] = ("axis", "smooth", "torque", "force", "unwanted", "drift")
@@ -182,3 +197,45 @@ class _Work:
         self.offset = np.broadcast_to([_TORQUE_GAIN * _E_INV, 1.0, 1.0, 1.0], (n, 4)).copy()
         self.abs_t, self.abs_r, self.jerk = np.zeros((n, j)), np.zeros((n, j)), np.zeros((n, j))
         self.reduced = np.zeros((n, j), dtype=bool)
+
+
+class EnvReward:
+    """The reward of the environment's step for N envs: ``Reward`` fed by a ``PlantStep``, with the
+    force history of the jerk term and the drift estimate d of ``sim.env.drift`` (module docstring).
+
+    ``step(p) -> (r [N], terms [N, 6])``; ``reset(ids)`` at the start of those envs' episodes (no
+    force before the first step, v = 0).
+    """
+
+    def __init__(self, config: RewardConfig, drift: str, exo: CableExo, max_tremor_torque: np.ndarray,
+                 tremor_mask: np.ndarray, n: int, slow_alpha: float):
+        on_forearm = np.isin(exo.attachment_body, FOREARM_BODIES)
+        elbow, shoulder = exo.f_max[on_forearm], exo.f_max[~on_forearm]
+        self.fn = Reward(config, exo.f_max, max_tremor_torque, float(elbow.max()) if elbow.size else 0.0,
+                         float(shoulder.max()) if shoulder.size else 0.0)
+        self.tremor_mask = tremor_mask  # the same array every step: Reward caches its weights
+        self.forces_prev = np.zeros((n, exo.n_cables))  # delivered forces of the last two steps, N
+        self.forces_prev2 = np.zeros((n, exo.n_cables))
+        self.slow_alpha = slow_alpha
+        self.slow_deviation = np.zeros((n, N_JOINTS)) if drift == "deviation" else None  # v (rad)
+        self._x = np.zeros((n, N_JOINTS))
+
+    def reset(self, ids: np.ndarray) -> None:
+        # the last step's info["forces"] is forces_prev: not in place
+        self.forces_prev, self.forces_prev2 = self.forces_prev.copy(), self.forces_prev2.copy()
+        self.forces_prev[ids] = 0.0
+        self.forces_prev2[ids] = 0.0
+        if self.slow_deviation is not None:
+            self.slow_deviation[ids] = 0.0
+
+    def step(self, p: PlantStep) -> tuple[np.ndarray, np.ndarray]:
+        drift = p.state[:, 0, 21:]  # d = K⁻¹·s (rad)
+        v = self.slow_deviation
+        if v is not None:  # v ← α·v + (1 − α)·q
+            x = p.state[:, 0, :N_JOINTS]
+            np.add(np.multiply(v, self.slow_alpha, out=v), np.multiply(x, 1.0 - self.slow_alpha, out=self._x), out=v)
+            drift = v
+        reward, terms = self.fn.compute(p.tremor_torque, p.exo_torque, self.tremor_mask, p.forces, self.forces_prev,
+                                        self.forces_prev2, drift)
+        self.forces_prev2, self.forces_prev = self.forces_prev, p.forces
+        return reward, terms

@@ -38,8 +38,9 @@ from pipeline.agent import BatchTrainer, TD7Batch, TD7Config, Trained
 from pipeline.arm import JOINTS
 from pipeline.config import section, typed
 from pipeline.errors import ConfigError
+from pipeline.sim.env_config import ASSIGNMENTS
 from pipeline.sim.references import Reference, load_references, movement_groups
-from pipeline.sim.vector_env import ASSIGNMENTS, make_vector_env
+from pipeline.sim.vector_env import make_vector_env
 from pipeline.train import state as checkpoint
 from pipeline.train.config import RESUMABLE_FIELDS, TrainConfig
 from pipeline.train.episodes import EpisodeStats, EpisodeSummary

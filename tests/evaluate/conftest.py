@@ -33,7 +33,7 @@ def project(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def sim():
     """The typed ``sim`` section of params composed from conf/ (parsed once: it takes ~1 s)."""
-    from pipeline.sim.vector_env import sim_parts
+    from pipeline.sim.env_config import sim_parts
 
     return sim_parts(compose()["sim"])
 

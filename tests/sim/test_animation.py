@@ -18,7 +18,7 @@ from pipeline.sim.baselines import make_controller
 from pipeline.sim.bullet import cable_colours, fit_camera
 from pipeline.sim.exo import CableExo
 from pipeline.sim.references import load_references, make_reference_parquet
-from pipeline.sim.vector_env import sim_parts
+from pipeline.sim.env_config import sim_parts
 
 FRAMES = 12  # the default animation has 80; size is checked per frame
 

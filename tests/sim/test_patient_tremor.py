@@ -104,7 +104,7 @@ def _tremor_torques(env, episodes=6):
     out = []
     for k in range(episodes):
         env.reset(seed=k)
-        out.append(env._tremor_seq.copy())
+        out.append(env.plant.tremor_seq.copy())
     return np.concatenate(out)  # [episodes × n, T, 7]
 
 

@@ -1,5 +1,5 @@
-# The environment (pipeline/sim/vector_env.py EnvConfig; layouts in pipeline/sim/observation.py,
-# reward terms in pipeline/sim/reward.py).
+# The environment (pipeline/sim/env_config.py EnvConfig; layouts in pipeline/sim/observation.py,
+# reward terms in pipeline/sim/reward.py, action modes in pipeline/sim/actions.py).
 tremor_axes: EFE          # default tremor case: axes of [SFE, SAA, SEIR, EFE, FPS, WFE, WRUD] joined by '-'
 assignment: random        # recordings → envs: random (training) | cyclic | fixed (evaluation)
 max_deviation_deg: 360.0  # guard: a deviation beyond this (or non-finite) ends the episode (terminated)

@@ -1,0 +1,104 @@
+"""The environment's typed configuration: ``sim.env`` (``EnvConfig``) and the whole ``sim`` section (``sim_parts``).
+
+``sim_parts(params["sim"])`` validates the section once and returns ``SimParts(env, physics)``:
+``env`` is conf/sim/env/default.yaml as an ``EnvConfig``, ``physics`` the rest of ``sim`` as a
+``pipeline.sim.physics.PhysicsConfig``. Where each option acts: ``assignment`` and the seeding in
+``pipeline.sim.vector_env``; ``drift`` and ``reward`` in ``pipeline.sim.reward``; ``observation``
+and ``slow_torque_hz`` in ``pipeline.sim.observation`` and ``pipeline.sim.plant``; ``action``,
+``allocation_iterations``, ``axis_balance`` and ``residual*`` in ``pipeline.sim.actions``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from pipeline.config import PARAMS_FILE, typed
+from pipeline.errors import ConfigError
+from pipeline.sim.baselines import OBSERVATION_NEEDED
+from pipeline.sim.observation import ObservationConfig
+from pipeline.sim.physics import PhysicsConfig, physics_config
+from pipeline.sim.reward import RewardConfig
+from pipeline.sim.tremor import axis_mask
+
+ASSIGNMENTS = ("random", "cyclic", "fixed")
+ACTIONS = ("force", "torque")
+DRIFTS = ("torque", "deviation")
+RESIDUAL_BASES = ("none", *OBSERVATION_NEEDED, "baseline")  # baseline: the observation mode's own
+_MODE_BASELINE = {mode: name for name, mode in OBSERVATION_NEEDED.items()}
+
+
+@dataclass
+class EnvConfig:
+    """``sim.env`` (conf/sim/env/default.yaml)."""
+
+    tremor_axes: str = "EFE"  # case string: axes of JOINTS joined by '-'
+    assignment: str = "random"  # random | cyclic | fixed (pipeline.sim.vector_env)
+    max_deviation_deg: float = 360.0  # |q| beyond this (or non-finite) ends the episode as terminated: a guard
+    slow_torque_hz: float = 1.0  # cutoff of the low-passed exoskeleton torque (reward drift, obs slow_torque)
+    drift: str = "torque"  # the reward's drift: torque (d = K⁻¹·s) | deviation (d = v, the slow deviation; pipeline.sim.reward)
+    action: str = "force"  # force: cable forces (the paper's) | torque: joint torques, allocated (pipeline.sim.actions)
+    allocation_iterations: int = 30  # projected-gradient iterations of the torque action's allocation
+    axis_balance: float = 1.0  # γ: the allocation weighs tremor axis i's squared residual by (τ_ref/τ_max,i)^(2γ)
+    residual: str = "none"  # none | classical | predictive | baseline: the controller the action is added to
+    residual_scale: float = 0.5  # ρ: the policy's action a adds ρ·a to the baseline's action a_base ∈ [−1, 1]
+    residual_tremor_ref: float = 0.0  # N·m; > 0: ρ is per this much tremor, scaled by the case's peak tremor torque
+    observation: ObservationConfig = field(default_factory=ObservationConfig)
+    reward: RewardConfig = field(default_factory=RewardConfig)
+
+    def __post_init__(self) -> None:
+        if self.assignment not in ASSIGNMENTS:
+            raise ValueError(f"env.assignment must be one of {ASSIGNMENTS}, got {self.assignment!r}")
+        axis_mask(self.tremor_axes)
+        if self.slow_torque_hz <= 0:
+            raise ValueError("env.slow_torque_hz must be > 0")
+        if self.drift not in DRIFTS:
+            raise ValueError(f"env.drift must be one of {DRIFTS}, got {self.drift!r}")
+        if self.action not in ACTIONS:
+            raise ValueError(f"env.action must be one of {ACTIONS}, got {self.action!r}")
+        if self.allocation_iterations < 1:
+            raise ValueError("env.allocation_iterations must be >= 1")
+        if not 0 <= self.axis_balance <= 1:
+            raise ValueError(f"env.axis_balance must be in [0, 1], got {self.axis_balance}")
+        if self.residual not in RESIDUAL_BASES:
+            raise ValueError(f"env.residual must be one of {RESIDUAL_BASES}, got {self.residual!r}")
+        need = OBSERVATION_NEEDED.get(self.residual)
+        if need and self.observation.mode != need:
+            raise ValueError(f"env.residual={self.residual} needs observation.mode={need}, got {self.observation.mode!r}")
+        if self.residual != "none" and self.action != "force":
+            raise ValueError(f"env.residual={self.residual} needs env.action=force (a residual on the baseline's forces)")
+        if self.residual_scale <= 0:
+            raise ValueError("env.residual_scale must be > 0")
+        if self.residual_tremor_ref < 0:
+            raise ValueError("env.residual_tremor_ref must be >= 0 (0: residual_scale is a fraction of the cable range)")
+
+    @property
+    def residual_base(self) -> str:
+        """The baseline the action is a residual on: ``none``, ``classical`` or ``predictive``."""
+        return _MODE_BASELINE[self.observation.mode] if self.residual == "baseline" else self.residual
+
+
+@dataclass
+class SimParts:
+    """The typed ``sim`` section: the environment's ``env`` and H4's physics (``pipeline.sim.physics``)."""
+
+    env: EnvConfig
+    physics: PhysicsConfig
+
+
+def sim_parts(sim_cfg: Any = None, source: str | Path = PARAMS_FILE) -> SimParts:
+    """Typed parts from the ``sim`` section: a dict (params.yaml ``sim``), ``SimParts``, or None (defaults).
+
+    Unknown keys, wrong types and impossible values raise ConfigError naming ``source``.
+    """
+    if isinstance(sim_cfg, SimParts):
+        return sim_cfg
+    sim = dict(sim_cfg or {})
+    env = sim.get("env")
+    try:
+        env = env if isinstance(env, EnvConfig) else typed(EnvConfig, env or {}, source, "sim.env")
+        physics = physics_config({k: v for k, v in sim.items() if k != "env"}, source)
+    except ValueError as exc:
+        raise ConfigError(source, f"invalid configuration sim: {exc}") from None
+    return SimParts(env, physics)
