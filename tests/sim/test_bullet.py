@@ -103,3 +103,19 @@ def test_bullet_renderer_uses_the_configured_layout_and_closes():
     client = renderer._scene.client
     renderer.close()
     assert not pybullet.isConnected(client)
+
+
+def test_bullet_renderer_rebuilds_its_scene_only_when_the_attachments_move():
+    from pipeline.sim.bullet import BulletRenderer
+
+    renderer = BulletRenderer(width=64, height=48)
+    shifts = np.zeros((7, 3))
+    renderer.render(np.zeros(7), None, shifts)
+    scene = renderer._scene
+    renderer.render(np.full(7, 0.1), None, shifts.copy())  # same attachments: the same scene
+    assert renderer._scene is scene
+    shifts[0, 2] = 0.01  # a new episode moved an attachment: the scene is rebuilt and the old one closed
+    frame = renderer.render(np.zeros(7), np.full(7, 10.0), shifts)
+    assert renderer._scene is not scene and scene.client is None
+    assert frame.shape == (48, 64, 3)
+    renderer.close()

@@ -7,9 +7,10 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 from pipeline.errors import ConfigError
+from pipeline.sim.env_config import EnvConfig, SimParts, sim_parts
 from pipeline.sim.observation import ObservationConfig
 from pipeline.sim.references import load_references, make_reference_parquet
-from pipeline.sim.vector_env import EnvConfig, SimParts, make_vector_env, sim_parts
+from pipeline.sim.vector_env import make_vector_env
 
 EFE = 3
 
@@ -108,6 +109,25 @@ def test_autoreset_same_step_truncates_at_the_end_of_the_recording(refs):
     assert np.all(env.episode_step == 0)
     obs, r, te, tr, info = env.step(a)
     assert np.all(info["step"] == 0) and np.all(info["episode_index"] == 1)
+
+
+def test_autoreset_next_step_restarts_ended_envs_with_the_step_of_a_reset(refs):
+    env = _env(refs, n=2, assignment="cyclic", autoreset_mode=AutoresetMode.NEXT_STEP)
+    obs, reset_info = env.reset(seed=0)
+    a = np.ones((2, 7), np.float32)
+    for _ in range(39):
+        last, r, te, tr, info = env.step(a)
+    assert tr.all() and "final_obs" not in info and np.all(env.obs_buffer.view(last, "force")[:, 0] > 0)
+    obs, r, te, tr, info = env.step(a)  # the action is ignored: the next episode's first observation
+    assert np.all(r == 0.0) and not (te | tr).any() and np.all(info["step"] == -1)
+    assert np.all(info["forces"] == 0.0) and np.all(info["deviation"] == 0.0) and np.all(env.episode_step == 0)
+    assert all(np.all(t == 0.0) for t in info["reward_terms"].values())
+    np.testing.assert_array_equal(info["hand_pos"], info["hand_pos_free"])
+    np.testing.assert_array_equal(info["q_ref"], env.privileged()["q_ref"])
+    assert np.all(env.obs_buffer.view(obs, "force") == 0.0) and np.all(info["episode_index"] == 1)
+    assert info["reference_index"].tolist() == [2, 3] != reset_info["reference_index"].tolist()
+    obs, r, te, tr, info = env.step(a)
+    assert np.all(info["step"] == 0) and np.all(info["forces"] > 0)
 
 
 def test_cyclic_and_fixed_assignment_of_recordings(refs):
