@@ -55,11 +55,11 @@ class PlantStep(NamedTuple):
 class Plant:
     """N arm–tremor–exoskeleton episodes with their twins (module docstring).
 
-    State read by the environment and its observation: ``k`` [N] (steps taken), ``start`` [N]
-    (row of each episode's first sample in ``q_ref`` / ``qd_ref``, the references concatenated),
-    ``ref`` [N] (recording index), ``matrix`` [N, 7, n] (torque matrix at the current pose, true
-    shifts), ``forces`` [N, n] (delivered over the last step), ``shifts``, ``precision``,
-    ``tremor_seq`` [N, T_max, 7] (each episode's tremor torque).
+    State read by the environment and its observation: ``k`` [N] (steps taken), ``last`` [N] (the
+    episode's steps), ``start`` [N] (row of each episode's first sample in ``q_ref`` / ``qd_ref``,
+    the references concatenated), ``ref`` [N] (recording index), ``matrix`` [N, 7, n] (torque
+    matrix at the current pose, true shifts), ``forces`` [N, n] (delivered over the last step),
+    ``shifts``, ``precision``, ``tremor_seq`` [N, T_max, 7] (each episode's tremor torque).
     """
 
     def __init__(self, references: Sequence[Reference], n: int, dt: float, exo: CableExo, tremor: TremorGenerator,
