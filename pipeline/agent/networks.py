@@ -1,9 +1,10 @@
-"""TD7 networks (Fujimoto et al. 2023): SALE encoder, twin critic, deterministic actor.
+"""One member's TD7 networks (Fujimoto et al. 2023) as torch modules: SALE encoder, twin critic, actor.
 
-Shapes: ``obs [B, obs_dim]``, ``action [B, action_dim]`` in [-1, 1], embeddings ``zs, zsa [B, zs_dim]``.
-The twin critic keeps both heads' weights stacked (``[2, in, out]``) and evaluates them with one
-batched matmul per layer; it computes exactly the two critics of the paper, initialised like
-``nn.Linear`` (uniform ±1/√fan_in).
+They give a member its initial weights (``td7.TD7`` stacks K of them, ``stacked``, and trains them
+with the stacked forwards) and the exported policy (``TD7.export_modules``: ``Encoder``, ``Actor``
+and both as ``Policy``, TorchScript-able). Shapes: ``obs [B, obs_dim]``, ``action [B, action_dim]``
+in [-1, 1], embeddings ``zs, zsa [B, zs_dim]``. Every layer is initialised like ``nn.Linear``
+(uniform ±1/√fan_in).
 """
 
 from __future__ import annotations
@@ -21,7 +22,11 @@ def avg_l1_norm(x: torch.Tensor, eps: float = 1e-8) -> torch.Tensor:
 
 
 class Encoder(nn.Module):
-    """SALE: ``zs = AvgL1Norm(f(s))`` and ``zsa = g(zs, a)`` (ELU MLPs, 3 layers each)."""
+    """SALE: ``zs = AvgL1Norm(f(s))`` and ``zsa = g(zs, a)`` (ELU MLPs, 3 layers each).
+
+    The exported policy needs ``zs`` only; ``zsa`` is computed in training, for K members at once
+    (``stacked.encoder_zsa``).
+    """
 
     def __init__(self, obs_dim: int, action_dim: int, zs_dim: int = 256, hidden: int = 256):
         super().__init__()
@@ -36,11 +41,6 @@ class Encoder(nn.Module):
         h = F.elu(self.zs1(obs))
         h = F.elu(self.zs2(h))
         return avg_l1_norm(self.zs3(h))
-
-    def zsa(self, zs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        h = F.elu(self.zsa1(torch.cat([zs, action], dim=-1)))
-        h = F.elu(self.zsa2(h))
-        return self.zsa3(h)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         """The state embedding zs (what the exported controller needs)."""
@@ -71,21 +71,21 @@ def _uniform_(t: torch.Tensor, fan_in: int) -> torch.Tensor:
 
 
 class TwinCritic(nn.Module):
-    """Two critics ``Q_i(s, a, zsa, zs)``, ELU, returned side by side as ``[B, 2]``.
+    """The parameters of two critics ``Q_i(s, a, zsa, zs)`` (ELU), both heads' layers stacked.
 
     Each head: ``h0 = AvgL1Norm(W0 [s, a])``, ``h1 = elu(W1 [h0, zsa, zs])``, ``h2 = elu(W2 h1)``,
-    ``Q = W3 h2``. Both heads' layers are stacked on a leading axis of size 2; the shared input
-    ``[zsa, zs]`` of layer 1 goes through one matmul for both heads.
+    ``Q = W3 h2``. Layer 0 of both heads lies side by side (``w0 [sa, 2h]``), layer 1 is split into
+    the per-head part acting on h0 (``w1h [2, h, h]``) and the part acting on the shared ``[zsa, zs]``
+    (``w1e [2·zs, 2h]``), and layers 2 and 3 are stacked on a leading head axis. The critic is only
+    ever evaluated for K members at once: its forward is ``stacked.critic``.
     """
 
     def __init__(self, obs_dim: int, action_dim: int, zs_dim: int = 256, hidden: int = 256):
         super().__init__()
         sa_dim, h = obs_dim + action_dim, hidden
         fan1 = h + 2 * zs_dim
-        # layer 0 of both heads side by side: [s, a] -> [h | h]
         self.w0 = nn.Parameter(_uniform_(torch.empty(sa_dim, 2 * h), sa_dim))
         self.b0 = nn.Parameter(_uniform_(torch.empty(2 * h), sa_dim))
-        # layer 1 split into the per-head part (acting on h0) and the shared embedding part
         self.w1h = nn.Parameter(_uniform_(torch.empty(2, h, h), fan1))
         self.w1e = nn.Parameter(_uniform_(torch.empty(2 * zs_dim, 2 * h), fan1))
         self.b1 = nn.Parameter(_uniform_(torch.empty(2 * h), fan1))
@@ -93,18 +93,6 @@ class TwinCritic(nn.Module):
         self.b2 = nn.Parameter(_uniform_(torch.empty(2, 1, h), h))
         self.w3 = nn.Parameter(_uniform_(torch.empty(2, h, 1), h))
         self.b3 = nn.Parameter(_uniform_(torch.empty(2, 1, 1), h))
-        self.hidden = h
-
-    def forward(self, obs: torch.Tensor, action: torch.Tensor, zsa: torch.Tensor, zs: torch.Tensor) -> torch.Tensor:
-        h, batch = self.hidden, obs.shape[0]
-        h0 = torch.addmm(self.b0, torch.cat([obs, action], dim=-1), self.w0)  # [B, 2h]
-        h0 = avg_l1_norm(h0.view(batch, 2, h)).transpose(0, 1)  # [2, B, h]
-        e = torch.addmm(self.b1, torch.cat([zsa, zs], dim=-1), self.w1e)  # [B, 2h]
-        e = e.view(batch, 2, h).transpose(0, 1)  # [2, B, h]
-        h1 = F.elu(torch.baddbmm(e, h0, self.w1h))
-        h2 = F.elu(torch.baddbmm(self.b2, h1, self.w2))
-        q = torch.baddbmm(self.b3, h2, self.w3)  # [2, B, 1]
-        return q.squeeze(-1).transpose(0, 1)  # [B, 2]
 
 
 class Policy(nn.Module):

@@ -109,7 +109,7 @@ CONFIG_FILE = "config.yaml"
 def write_model_dir(path: str | Path, modules: dict[str, nn.Module], env: Any, resolved: dict[str, Any]) -> Path:
     """``path/`` with actor.pt and encoder.pt (state dicts), controller.pt and config.yaml, atomically.
 
-    ``modules`` are one agent's ``{"encoder", "actor"}`` (``TD7Batch.export_modules(k)``, the TD7
+    ``modules`` are one agent's ``{"encoder", "actor"}`` (``TD7.export_modules(k)``, the TD7
     checkpoint policy); ``env`` its training environment: actuator limits, observation size and
     layout; ``resolved`` the configuration the run used (written as config.yaml).
     """

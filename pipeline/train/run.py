@@ -2,7 +2,7 @@
 
 A *member* is one (case, seed) pair with its own agent and its own environment copies;
 ``train_members(members, params, ...)`` trains any list of them together as one batched agent
-(``pipeline.agent.TD7Batch``; members may have different cases as long as their observation and
+(``pipeline.agent.TD7``; members may have different cases as long as their observation and
 action sizes agree), and ``train(case, params, ...)`` trains ``train.seeds`` of one case. It builds
 each member's vector environment from the reference trajectories and ``params`` (the whole
 params.yaml as a dict), resumes from ``<checkpoint_dir>/state.pt`` when one is there, and runs the
@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from pipeline.agent import BatchTrainer, TD7Batch, TD7Config, Trained
+from pipeline.agent import TD7, TD7Config, Trained, Trainer
 from pipeline.arm import JOINTS
 from pipeline.config import section, typed
 from pipeline.errors import ConfigError
@@ -151,12 +151,12 @@ class Setup:
     cfg: TrainConfig
     agent_cfg: TD7Config
     references: list[Reference]
-    trainer: BatchTrainer
+    trainer: Trainer
     device: torch.device
     spec: dict[str, Any]  # what the checkpoint fingerprint covers
 
     @property
-    def agent(self) -> TD7Batch:
+    def agent(self) -> TD7:
         return self.trainer.agent
 
     def env(self, k: int) -> EpisodeStats:
@@ -194,9 +194,9 @@ def build(members: Sequence[Member], params: dict[str, Any], references: list[Re
     n_groups = len(movement_groups(references))
     seeds = [m.seed for m in members]
     # the budget only enters the agent through the noise decay schedule
-    agent = TD7Batch(obs_dim, action_dim, agent_cfg, seeds=seeds, n_groups=n_groups, device=device,
-                     total_env_steps=cfg.steps if agent_cfg.noise_decay else None)
-    trainer = BatchTrainer(envs, agent, seeds=seeds, group_fn=_movement_group if agent_cfg.per_group_replay else _one_group)
+    agent = TD7(obs_dim, action_dim, agent_cfg, seeds=seeds, n_groups=n_groups, device=device,
+                total_env_steps=cfg.steps if agent_cfg.noise_decay else None)
+    trainer = Trainer(envs, agent, seeds=seeds, group_fn=_movement_group if agent_cfg.per_group_replay else _one_group)
     spec = {
         "cases": [m.case for m in members], "seeds": seeds,
         **({"tremor_sources": [m.tremor_source for m in members]} if any(m.tremor_source for m in members) else {}), "obs_dim": obs_dim, "action_dim": action_dim,

@@ -61,7 +61,7 @@ class TrainingState:
     """What a checkpoint holds, as loaded."""
 
     spec: dict[str, Any]
-    trainer: dict[str, Any]  # BatchTrainer.state_dict(): agents, loop, noise, RNG and pickled environments
+    trainer: dict[str, Any]  # pipeline.agent.Trainer.state_dict(): agents, loop, noise, RNG and pickled environments
     env_steps: int  # per member
     history: dict[str, list[dict[str, float]]] = field(default_factory=dict)  # member name -> logged rows
     torch_rng: dict[str, Any] = field(default_factory=dict)

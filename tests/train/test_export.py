@@ -15,8 +15,8 @@ F_MAX = np.array([20.0, 20.0, 40.0, 40.0, 30.0, 30.0, 10.0])
 
 
 def _controller(seed=0):
-    agent = TD7(OBS, ACT, TD7Config(zs_dim=8, encoder_hidden=8, critic_hidden=8, actor_hidden=8), seed=seed)
-    m = agent.export_modules()
+    agent = TD7(OBS, ACT, TD7Config(zs_dim=8, encoder_hidden=8, critic_hidden=8, actor_hidden=8), seeds=[seed])
+    m = agent.export_modules(0)
     return agent, Controller(m["encoder"], m["actor"], F_MAX)
 
 
@@ -25,7 +25,7 @@ def test_forces_are_the_policy_mapped_to_newtons_and_clamped(tmp_path):
     obs = np.random.default_rng(0).normal(size=(64, OBS)).astype(np.float32) * 5
     scripted = save(ctrl, OBS, tmp_path / "controller.pt", {"case": "EFE"})
     forces = scripted(torch.as_tensor(obs)).numpy()
-    expected = (agent.act(obs, use_checkpoint=True) + 1) / 2 * F_MAX
+    expected = (agent.act(obs[None], use_checkpoint=True)[0] + 1) / 2 * F_MAX
     np.testing.assert_allclose(forces, expected, rtol=1e-5, atol=1e-4)
     assert (forces >= 0).all() and (forces <= F_MAX + 1e-6).all()
     assert scripted(torch.as_tensor(obs[0])).shape == (ACT,)

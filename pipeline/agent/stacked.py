@@ -1,10 +1,10 @@
-"""K copies of the TD7 networks stacked on a leading member axis, and Adam with a member mask.
+"""The TD7 networks of K members stacked on a leading member axis, their forwards, and Adam per member.
 
 ``Stacked`` holds the parameters of K modules of one class (``networks.Encoder``, ``TwinCritic``,
 ``Actor``) as ``name -> [K, *shape]``, named and shaped as the module's own parameters, so member
-``k``'s slice is that module's state dict. The functions below are those modules' forwards on
+``k``'s slice is that module's state dict. The functions below are those networks' forwards on
 ``[K, B, ...]`` inputs: every linear layer is one ``torch.baddbmm`` over the K members (one per
-head for the twin critic's per-head layers).
+head for the twin critic's per-head layers). ``StackedAdam`` is Adam with a mask of members.
 """
 
 from __future__ import annotations
@@ -82,7 +82,7 @@ class Stacked:
             self._full(n).copy_(state[n])
 
 
-# --- forwards of networks.Encoder, Actor, TwinCritic on [K, B, ...] --------------------------------
+# --- the forwards of networks.Encoder, Actor, TwinCritic on [K, B, ...] ----------------------------
 def _linear(p: Stacked, name: str, x: torch.Tensor) -> torch.Tensor:
     # nn.Linear layout: weight [K, out, in], bias [K, out]
     return torch.baddbmm(p[f"{name}.bias"].unsqueeze(1), x, p[f"{name}.weight"].transpose(1, 2))
@@ -111,7 +111,8 @@ CRITIC_HEADS = ("w1h", "w2", "b2", "w3", "b3")  # TwinCritic parameters with a l
 
 
 def critic(p: Stacked, obs: torch.Tensor, action: torch.Tensor, zsa: torch.Tensor, zs: torch.Tensor) -> torch.Tensor:
-    """Both heads' Q ``[K, B, 2]`` (``networks.TwinCritic`` per member; ``p`` split per head)."""
+    """Both heads' Q ``[K, B, 2]`` of ``networks.TwinCritic`` per member (``p`` split per head); the
+    shared input ``[zsa, zs]`` of layer 1 goes through one matmul for both heads."""
     h = p["w1h.0"].shape[-1]
     h0 = torch.baddbmm(p["b0"].unsqueeze(1), torch.cat([obs, action], dim=-1), p["w0"])
     h0 = avg_l1_norm(h0.unflatten(-1, (2, h)))  # [K, B, 2, h]
@@ -156,17 +157,6 @@ class StackedAdam:
         torch._fused_adam_(params, grads, exp_avg, exp_avg_sq, [], steps, amsgrad=False, lr=self.lr,
                            beta1=self.betas[0], beta2=self.betas[1], weight_decay=self.weight_decay, eps=self.eps,
                            maximize=False, grad_scale=None, found_inf=None)
-
-    def member_state(self, k: int) -> dict[int, dict[str, torch.Tensor]]:
-        """Member ``k``'s moments as ``torch.optim.Adam``'s per-parameter state (empty before its first step)."""
-        if self.steps[k] == 0:
-            return {}
-        out = {}
-        for i, (offset, shape) in enumerate(self.net.layout.values()):
-            rows = slice(offset, offset + shape.numel())
-            out[i] = {"step": self.steps[k].clone(), "exp_avg": self.exp_avg[k, rows].view(shape).clone(),
-                      "exp_avg_sq": self.exp_avg_sq[k, rows].view(shape).clone()}
-        return out
 
     def state_dict(self) -> dict[str, torch.Tensor]:
         return {"exp_avg": self.exp_avg.cpu().clone(), "exp_avg_sq": self.exp_avg_sq.cpu().clone(),
