@@ -11,11 +11,14 @@ run (1.16× / 1.29×). On CPU it also prints the FLOPs of one update (torch's ``
 and the measured float32 GEMM rate: their ratio is the most updates/s this CPU allows without
 changing what is computed.
 
-Batched rows (``TD7Batch``, K agents computed as one): agent-updates per second (K × batched
-updates/s) of K = 1, 3, 15 members beside K separate ``TD7`` agents updated in turn, timed
-interleaved in the same run, and their ratio (median of paired repeats), at the default agent's
-sizes (``agent:`` of params.yaml: 32 wide, batch 128) and at the original sizes (K = 3), for
-each thread setting.
+The baseline is the reference TD7 of the tests (``tests/agent/reference_td7.py``: one agent in
+plain torch, laid out as the original implementation: two separate critic heads, for-loop Adam, a
+numpy replay whose sampled rows are copied into tensors on every update), computing the same
+update. Single rows: ``TD7`` with one member beside it (paired speed-up). Batched rows:
+agent-updates per second (K × updates/s) of one ``TD7`` of K = 1, 3, 15 members beside K
+separate reference agents updated in turn, timed interleaved in the same run, and their ratio
+(median of paired repeats), at the default agent's sizes (``agent:`` of params.yaml: 32 wide,
+batch 128) and at the original sizes (K = 3), for each thread setting.
 """
 
 from __future__ import annotations
@@ -27,9 +30,9 @@ import time
 import numpy as np
 import torch
 
-from bench.td7_unfused import UnfusedTD7
-from pipeline.agent import TD7, TD7Batch, TD7Config
+from pipeline.agent import TD7, TD7Config
 from pipeline.config import PARAMS_FILE, load_params, section
+from tests.agent.reference_td7 import ReferenceTD7
 
 OBS_DIM, ACTION_DIM = 80, 7
 SIZES = {
@@ -42,76 +45,63 @@ SIZES = {
 }
 
 
-def make_agent(cfg: dict, n_groups: int, fill: int, device: str) -> TD7:
-    agent = TD7(OBS_DIM, ACTION_DIM, TD7Config(**cfg), n_groups=n_groups, device=device, seed=0)
-    rng = np.random.default_rng(0)
-    chunk = 1000
-    for start in range(0, fill, chunk):
-        group = np.arange(start, start + chunk) % n_groups
-        obs = rng.standard_normal((chunk, OBS_DIM), dtype=np.float32)
-        agent.store(group, obs, rng.uniform(-1, 1, (chunk, ACTION_DIM)), rng.standard_normal(chunk),
-                    obs + 0.01 * rng.standard_normal((chunk, OBS_DIM), dtype=np.float32), rng.random(chunk) < 0.01)
-    return agent
-
-
 def _random_transitions(rng: np.random.Generator, n: int, n_groups: int) -> tuple:
     obs = rng.standard_normal((n, OBS_DIM), dtype=np.float32)
     return (np.arange(n) % n_groups, obs, rng.uniform(-1, 1, (n, ACTION_DIM)), rng.standard_normal(n),
             obs + 0.01 * rng.standard_normal((n, OBS_DIM), dtype=np.float32), rng.random(n) < 0.01)
 
 
-def make_pair(cfg: TD7Config, k: int, fill: int, device: str) -> tuple[TD7Batch, list[TD7]]:
-    """K members as one ``TD7Batch`` and as K ``TD7``, each member with its own random replay."""
-    batch = TD7Batch(OBS_DIM, ACTION_DIM, cfg, seeds=range(k), device=device)
-    separate = [TD7(OBS_DIM, ACTION_DIM, cfg, device=device, seed=s) for s in range(k)]
+def make_pair(cfg: TD7Config, k: int, n_groups: int, fill: int, device: str,
+              reference: bool = True) -> tuple[TD7, list[ReferenceTD7]]:
+    """K members as one ``TD7`` and as K reference agents (none without ``reference``); member k
+    and reference k get the same ``fill`` random transitions."""
+    agent = TD7(OBS_DIM, ACTION_DIM, cfg, seeds=range(k), n_groups=n_groups, device=device)
+    refs = [ReferenceTD7(OBS_DIM, ACTION_DIM, cfg, n_groups, seed=s, device=device) for s in range(k)] if reference else []
     rngs = [np.random.default_rng(s) for s in range(k)]
     chunk = 1000
     for _ in range(0, fill, chunk):
-        data = [_random_transitions(r, chunk, 1) for r in rngs]
-        batch.store(*(np.stack([d[j] for d in data]) for j in range(6)))
-        for agent, d in zip(separate, data):
-            agent.store(*d)
-    return batch, separate
+        data = [_random_transitions(r, chunk, agent.n_groups) for r in rngs]
+        agent.store(*(np.stack([d[j] for d in data]) for j in range(6)))
+        for ref, (group, obs, action, reward, next_obs, done) in zip(refs, data):
+            for row in zip(group, obs, action, next_obs, reward, done):
+                ref.add(*row)
+    return agent, refs
 
 
 class _InTurn:
-    """K separate agents, one update each in turn (the unbatched way of training K seeds)."""
+    """K separate reference agents, one update each in turn (K seeds trained the plain way)."""
 
-    def __init__(self, agents: list[TD7]):
+    def __init__(self, agents: list[ReferenceTD7]):
         self.agents = agents
 
     def train_step(self) -> None:
         for agent in self.agents:
-            agent.train_step()
+            agent.train()
 
 
 def batched_rows(label: str, cfg: TD7Config, ks: list[int], args) -> None:
-    """Agent-updates/s of K batched members beside K separate agents, per thread setting, paired ratio."""
+    """Agent-updates/s of K batched members beside K separate reference agents, per thread setting, paired ratio."""
     for k in ks:
-        batch, separate = make_pair(cfg, k, args.fill, args.device)
+        batch, separate = make_pair(cfg, k, 1, args.fill, args.device)
         for threads in args.threads:
             torch.set_num_threads(threads)
             rates = updates_per_second([batch, _InTurn(separate)], args.updates, args.repeats, args.warmup, args.device)
             ratio = statistics.median(a / b for a, b in zip(*rates))
             print(f"{label} K = {k:2d} threads {threads}: batched {k * statistics.median(rates[0]):7.1f}, separate "
-                  f"{k * statistics.median(rates[1]):7.1f} agent-updates/s median; batched / separate {ratio:.2f}× "
-                  f"(paired repeats)", flush=True)
+                  f"references {k * statistics.median(rates[1]):7.1f} agent-updates/s median; batched / separate "
+                  f"{ratio:.2f}× (paired repeats)", flush=True)
         del batch, separate
 
 
-def make_unfused(fill: int) -> UnfusedTD7:
-    rng = np.random.default_rng(0)
-    base = UnfusedTD7(OBS_DIM, ACTION_DIM)
-    obs = rng.standard_normal((fill, OBS_DIM), dtype=np.float32)
-    base.fill(obs, rng.uniform(-1, 1, (fill, ACTION_DIM)), rng.standard_normal(fill),
-              obs + 0.01 * rng.standard_normal((fill, OBS_DIM), dtype=np.float32), rng.random(fill) < 0.01)
-    return base
+def _update(agent) -> None:
+    """One update: ``train()`` of a reference agent, ``train_step()`` of a ``TD7`` or an ``_InTurn``."""
+    (agent.train if isinstance(agent, ReferenceTD7) else agent.train_step)()
 
 
 def _rate(agent, updates: int, sync) -> float:
     t0 = time.perf_counter()
     for _ in range(updates):
-        agent.train_step()
+        _update(agent)
     sync()
     return updates / (time.perf_counter() - t0)
 
@@ -121,7 +111,7 @@ def updates_per_second(agents: list, updates: int, repeats: int, warmup: int, de
     sync = torch.cuda.synchronize if device == "cuda" else (lambda: None)
     for agent in agents:
         for _ in range(warmup):
-            agent.train_step()
+            _update(agent)
     sync()
     rates: list[list[float]] = [[] for _ in agents]
     for _ in range(repeats):
@@ -137,7 +127,7 @@ def flops_per_update(agent) -> float:
     total = 0
     for _ in range(2):  # the actor learns every policy_update_interval = 2 updates
         with FlopCounterMode(display=False) as counter:
-            agent.train_step()
+            _update(agent)
         total += counter.get_total_flops()
     return total / 2
 
@@ -156,7 +146,7 @@ def matmul_gflops(threads: int, repeats: int = 200) -> float:
 
 def policy_latency_ms(agent: TD7, repeats: int = 2000) -> tuple[float, float]:
     """Median and 99th percentile latency of one TorchScript control step (batch 1) in ms."""
-    policy = torch.jit.script(agent.export_modules()["policy"])
+    policy = torch.jit.script(agent.export_modules(0)["policy"])
     obs = torch.randn(1, OBS_DIM)
     times = []
     with torch.no_grad():
@@ -177,7 +167,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--warmup", type=int, default=10)
     parser.add_argument("--fill", type=int, default=100_000)
     parser.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
-    parser.add_argument("--no-baseline", action="store_true", help="skip the unfused baseline")
+    parser.add_argument("--no-baseline", action="store_true", help="single rows: skip the reference TD7")
     parser.add_argument("--sizes", nargs="+", default=list(SIZES), choices=list(SIZES))
     parser.add_argument("--ks", type=int, nargs="+", default=[1, 3, 15], help="members of the batched rows")
     parser.add_argument("--rows", nargs="+", default=["single", "batched", "latency"],
@@ -191,15 +181,14 @@ def main(argv: list[str] | None = None) -> None:
         batched_rows(f"default agent ({default.critic_hidden} wide, batch {default.batch_size})", default, args.ks, args)
         batched_rows("original (256, batch 256)", TD7Config(), [3], args)
     for name in args.sizes if "single" in args.rows else []:
-        agents = [make_agent(SIZES[name]["cfg"], SIZES[name]["n_groups"], args.fill, args.device)]
-        labels = [name]
-        if name.startswith("original") and args.device == "cpu" and not args.no_baseline:
-            agents.append(make_unfused(args.fill))
-            labels.append("  unfused baseline (same sizes)")
+        with_reference = name.startswith("original") and not args.no_baseline
+        agent, refs = make_pair(TD7Config(**SIZES[name]["cfg"]), 1, SIZES[name]["n_groups"], args.fill, args.device,
+                                reference=with_reference)
+        agents, labels = [agent, *refs], [name, "  reference TD7 (same sizes)"][:1 + len(refs)]
         if args.device == "cpu":
             flops = [flops_per_update(a) for a in agents]
             print(f"{name}: {flops[0] / 1e9:.2f} GFLOP per update" + (
-                f" (unfused baseline {flops[1] / 1e9:.2f})" if len(flops) > 1 else ""), flush=True)
+                f" (reference {flops[1] / 1e9:.2f})" if len(flops) > 1 else ""), flush=True)
             for threads in args.threads:
                 peak = matmul_gflops(threads)
                 print(f"  float32 GEMM {peak:5.1f} GFLOP/s with {threads} thread(s): at most "
@@ -212,12 +201,12 @@ def main(argv: list[str] | None = None) -> None:
                       f"{max(r):6.1f} best", flush=True)
             if len(rates) == 2:
                 ratios = [a / b for a, b in zip(*rates)]
-                print(f"{'  speed-up over baseline':32s} threads {threads}: {statistics.median(ratios):.2f}× median "
+                print(f"{'  speed-up over the reference':32s} threads {threads}: {statistics.median(ratios):.2f}× median "
                       f"(paired repeats)", flush=True)
     if "latency" not in args.rows:
         return
     torch.set_num_threads(1)
-    med, p99 = policy_latency_ms(make_agent({}, 1, 1000, "cpu"))
+    med, p99 = policy_latency_ms(TD7(OBS_DIM, ACTION_DIM, TD7Config()))
     print(f"exported controller (TorchScript, 1 thread, batch 1): {med:.3f} ms median, {p99:.3f} ms p99 "
           f"(budget 25 ms at 40 Hz)")
 

@@ -13,9 +13,10 @@ observation, ``torch.set_num_threads(1)``), and a quick assessment on held-out e
 randomisation ranges) of every seed's controller beside the none and oracle baselines.
 
 ``--compare`` instead times, in one process and for each ``--threads`` setting, ``--steps``
-environment steps per agent of: one agent the unbatched way (``TD7`` + ``Trainer``), one seed
-through the stage's batched code (``train_members``), and ``--seeds`` seeds batched; it prints
-each one's wall time, its extrapolation to the default budget and the ratios. Timings on a shared
+environment steps per agent of: one reference TD7 (``tests/agent/reference_td7.py``: one agent in
+plain torch, driven by a plain loop over its vector env, as the original implementation trains),
+one seed through the stage's code (``train_members``), and ``--seeds`` seeds as one agent; it
+prints each one's wall time, its extrapolation to the default budget and the ratios. Timings on a shared
 machine are noisy: compare figures of the same run, and run it on a quiet machine to quote them.
 """
 
@@ -31,7 +32,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from pipeline.agent import TD7, TD7Config, Trainer
+from pipeline.agent import TD7Config
 from pipeline.config import PARAMS_FILE, load_params, section, typed
 from pipeline.sim.baselines import make_controller
 from pipeline.sim.references import load_references, make_reference_parquet, movement_groups
@@ -41,6 +42,7 @@ from pipeline.train.config import TrainConfig
 from pipeline.train.episodes import EpisodeStats
 from pipeline.train.export import CONTROLLER_FILE, write_model_dir
 from pipeline.train.run import case_axes, case_members, reference_files, train, train_members
+from tests.agent.reference_td7 import ReferenceTD7
 
 
 def references(params: dict, tmp: Path) -> tuple[list, str]:
@@ -66,28 +68,60 @@ def latency_ms(module: torch.jit.ScriptModule, obs_dim: int, n: int = 2000) -> t
     return 1e3 * float(np.median(times)), 1e3 * float(np.percentile(times, 99))
 
 
-def unbatched_seconds(case: str, params: dict, refs: list, steps: int, seed: int) -> tuple[float, float]:
-    """Wall and CPU time of ``steps`` environment steps of one ``TD7`` + ``Trainer`` (no batch), s."""
+def reference_seconds(case: str, params: dict, refs: list, steps: int, seed: int) -> tuple[float, float]:
+    """Wall and CPU time of ``steps`` environment steps of one ``ReferenceTD7``, s.
+
+    The loop is the original implementation's, over the vector env: uniform random actions for
+    ``start_steps``, then the policy with Gaussian exploration noise; at every episode end the
+    reference's checkpoint logic with the transitions collected since its previous call (so that
+    it runs the stage's number of updates).
+    """
     cfg = typed(TrainConfig, section(params, "train"))
     agent_cfg = typed(TD7Config, section(params, "agent"))
     env = make_vector_env(refs, params.get("sim", {}), cfg.num_envs, ranges=cfg.ranges, seed=seed, case=case,
                           assignment="random")
     env = EpisodeStats(env, case_axes(case), rate_hz=1.0 / env.unwrapped.dt)
-    agent = TD7(int(env.single_observation_space.shape[0]), int(env.single_action_space.shape[0]), agent_cfg,
-                n_groups=len(movement_groups(refs)), device="cpu", seed=seed,
-                total_env_steps=cfg.steps if agent_cfg.noise_decay else None)
-    trainer = Trainer(env, agent, seed=seed, group_fn=(lambda info: info.get("group")) if agent_cfg.per_group_replay
-                      else (lambda info: None))
-    log_vsteps = max(1, -(-cfg.log_every // cfg.num_envs))
+    n, space = env.num_envs, env.single_action_space
+    agent = ReferenceTD7(int(env.single_observation_space.shape[0]), int(space.shape[0]), agent_cfg,
+                         n_groups=len(movement_groups(refs)), seed=seed,
+                         total_env_steps=cfg.steps if agent_cfg.noise_decay else None)
+    rng = np.random.default_rng(seed)
+    group = (lambda info: np.asarray(info["group"])) if agent_cfg.per_group_replay else (lambda info: np.zeros(n, int))
     t0, c0 = time.perf_counter(), time.process_time()
-    while trainer.env_steps < steps:
-        trainer.run(log_vsteps)
-        trainer.env.drain()
+    obs, info = env.reset(seed=seed)
+    groups, ep_return, t, since = group(info), np.zeros(n), 0, 0
+    while t < steps:
+        if t < agent_cfg.start_steps:
+            action = rng.uniform(-1.0, 1.0, (n, space.shape[0]))
+        else:
+            action = agent.select_action(obs, noise=rng.standard_normal((n, space.shape[0])))
+        next_obs, reward, terminated, truncated, info = env.step((space.low + (action + 1.0) * 0.5 * (space.high - space.low)).astype(space.dtype))
+        done = np.flatnonzero(terminated | truncated)
+        final_obs = np.array(next_obs, copy=True)
+        for i in done:
+            final_obs[i] = info["final_obs"][i]
+        for i in range(n):
+            agent.add(groups[i], obs[i], action[i], final_obs[i], reward[i], terminated[i])
+        since += max(0, t + n - max(t, agent_cfg.start_steps))
+        t += n
+        ep_return += reward
+        for i in done:
+            if t > agent_cfg.start_steps and agent_cfg.use_checkpoints:
+                agent.maybe_train_and_checkpoint(since, ep_return[i])
+                since = 0
+            ep_return[i] = 0.0
+        if t > agent_cfg.start_steps and not agent_cfg.use_checkpoints:
+            agent.updates_due += since * agent_cfg.updates_per_transition
+            agent.train_and_reset()
+            since = 0
+        groups[done] = group(info)[done]
+        obs = next_obs
+        env.drain()
     return time.perf_counter() - t0, time.process_time() - c0
 
 
-def batched_seconds(case: str, params: dict, refs: list, steps: int, seeds: list[int]) -> tuple[float, float]:
-    """Wall and CPU time of ``steps`` environment steps per seed of the stage's batched training, s."""
+def stage_seconds(case: str, params: dict, refs: list, steps: int, seeds: list[int]) -> tuple[float, float]:
+    """Wall and CPU time of ``steps`` environment steps per seed of the stage's training (train_members), s."""
     out = train_members(case_members(case, seeds), params, refs, progress=False, stop_after=steps)
     return out.wall_s, out.cpu_s
 
@@ -102,10 +136,10 @@ def compare(args: argparse.Namespace, params: dict, refs: list) -> None:
         run_params = copy.deepcopy(params)
         run_params["train"]["threads"] = threads
         run_params["train"]["device"] = "cpu"
-        runs = {"1 agent, unbatched (TD7 + Trainer)": lambda: unbatched_seconds(args.case, run_params, refs, args.steps, 0),
-                "1 seed, batched stage code": lambda: batched_seconds(args.case, run_params, refs, args.steps, [0]),
-                f"{args.seeds} seeds, batched stage code":
-                    lambda: batched_seconds(args.case, run_params, refs, args.steps, list(range(args.seeds)))}
+        runs = {"1 agent, reference TD7": lambda: reference_seconds(args.case, run_params, refs, args.steps, 0),
+                "1 seed, stage code": lambda: stage_seconds(args.case, run_params, refs, args.steps, [0]),
+                f"{args.seeds} seeds, stage code (one agent)":
+                    lambda: stage_seconds(args.case, run_params, refs, args.steps, list(range(args.seeds)))}
         times: dict[str, list[tuple[float, float]]] = {name: [] for name in runs}
         for _ in range(args.repeat):
             for name, fn in runs.items():
@@ -116,7 +150,7 @@ def compare(args: argparse.Namespace, params: dict, refs: list) -> None:
             wall, cpu = np.median(np.array(runs_s), axis=0)
             # CPU time is the steadier figure on a shared machine (with 1 thread ≈ the wall time of a quiet one)
             print(f"threads {threads}: {name:38s} wall {wall:6.1f} s ({wall / base_wall:.2f}×), CPU {cpu:6.1f} s "
-                  f"({cpu / base_cpu:.2f}× unbatched); runs {', '.join(f'{w:.1f}/{c:.1f}' for w, c in runs_s)}; "
+                  f"({cpu / base_cpu:.2f}× the reference); runs {', '.join(f'{w:.1f}/{c:.1f}' for w, c in runs_s)}; "
                   f"default budget ≈ {wall * scale / 60:.1f} min wall, {cpu * scale / 60:.1f} min CPU")
 
 
@@ -127,7 +161,7 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=None, help="shorter run (default: the configured budget)")
     p.add_argument("--episodes", type=int, default=16, help="held-out episodes for the assessment (0: skip)")
     p.add_argument("--override", nargs="*", default=[], help="section.key=value (yaml value), e.g. agent.lr=1e-3")
-    p.add_argument("--compare", action="store_true", help="time unbatched, 1 batched seed and --seeds batched seeds")
+    p.add_argument("--compare", action="store_true", help="time the reference TD7, 1 seed and --seeds seeds of the stage's code")
     p.add_argument("--seeds", type=int, default=3, help="seeds of the batched run of --compare")
     p.add_argument("--threads", type=int, nargs="+", default=[1, 2], help="torch thread settings of --compare")
     p.add_argument("--repeat", type=int, default=1, help="interleaved rounds of --compare (median reported)")
