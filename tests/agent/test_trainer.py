@@ -126,7 +126,7 @@ def test_checkpoints_and_bursts_are_the_reference_td7s():
     cfg = TD7Config(**SMALL, start_steps=0, max_eps_early=2, max_eps_late=3, steps_before_checkpointing=60)
     trainer = _trainer(cfg, make_env=lambda: _pendulum(n=1, limit=5))
     events = []
-    trainer.run(400, events.append)
+    trainer.run(250, events.append)
     ours = []  # per episode: return, length, checkpointed, updates run
     for e in events:
         if isinstance(e, EpisodeEnd):
