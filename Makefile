@@ -31,8 +31,18 @@ test: $(STAMP)
 
 bench: bench-imu bench-env bench-reward bench-allocation bench-agent
 
-bench-imu: $(STAMP)
+# ParaDigMa (the wrist tremor benchmark's reference) needs pandas<3: its own environment.
+PARADIGMA_VENV  := .venv-paradigma
+PARADIGMA_STAMP := $(PARADIGMA_VENV)/.installed-stamp
+
+$(PARADIGMA_STAMP): bench/paradigma-constraints.txt
+	test -x $(PARADIGMA_VENV)/bin/python || $(PYTHON) -m venv $(PARADIGMA_VENV)
+	$(PARADIGMA_VENV)/bin/python -m pip install -q -c bench/paradigma-constraints.txt paradigma
+	touch $(PARADIGMA_STAMP)
+
+bench-imu: $(STAMP) $(PARADIGMA_STAMP)
 	$(BIN)/python -m bench.imu
+	$(BIN)/python -m bench.wrist --paradigma-python $(PARADIGMA_VENV)/bin/python
 
 bench-env: $(STAMP)
 	$(BIN)/python -m bench.physics

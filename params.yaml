@@ -30,11 +30,22 @@ tremor:
   frequency_step_hz: 0.02
   fundamental_halfwidth_hz: 1.0
   harmonic_search_hz: 0.6
-  active_fraction: 0.5
+  active_fraction: 0.2
+  active_erode_s: 0.5
   min_amplitude_deg: 0.4
   min_peak_ratio: 10.0
   spectrum_max_hz: 20.0
   envelope_step_s: 0.25
+  wrist:
+    window_s: 4.0
+    rest_band_hz: [0.5, 3.0]
+    rest_max_power_deg2_s2: 50.0
+    gravity_lowpass_hz: 1.0
+    rest_max_tilt_deg: 10.0
+    edge_guard_hz: 1.0
+    envelope_pad_s: 2.0
+    modulation_min_s: 8.0
+    modulation_band_hz: [0.05, 1.5]
 sim:
   exo:
     name: cuff

@@ -171,7 +171,7 @@ def min_jerk(tau: np.ndarray) -> np.ndarray:
     return s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
 
 
-def _keyframe_curve(t: np.ndarray, times: list[float], values: list[float]) -> np.ndarray:
+def keyframe_curve(t: np.ndarray, times: list[float], values: list[float]) -> np.ndarray:
     """Piecewise minimum-jerk curve through (times[i], values[i]); constant before/after."""
     out = np.full_like(t, values[0], dtype=float)
     for (t0, v0), (t1, v1) in zip(zip(times[:-1], values[:-1]), zip(times[1:], values[1:])):
@@ -288,7 +288,7 @@ def tremor_angles_deg(tremor: VirtualTremor, draw: TremorDraw, envelope: np.ndar
 
 def joint_angles_deg(plan: MovementPlan, t: np.ndarray) -> np.ndarray:
     """q(t) [N, 5] in degrees (SFE, SAA, SEIR, EFE, FPS) for times t (s), without tremor."""
-    primary = _keyframe_curve(t, plan.key_times, plan.key_values)
+    primary = keyframe_curve(t, plan.key_times, plan.key_values)
     peak = np.max(np.abs(np.array(plan.key_values) - plan.rest_deg[plan.primary]))
     progress = (primary - plan.rest_deg[plan.primary]) / peak  # signed, 0 in the static parts
     envelope = motion_envelope(plan, t)
@@ -527,7 +527,7 @@ def tremor_truth_yaml(tremor: VirtualTremor, envelope_on: np.ndarray, seed: int)
     return yaml.safe_dump(doc, sort_keys=False)
 
 
-def _write_csv(df: pd.DataFrame, path: Path) -> None:
+def write_recording_csv(df: pd.DataFrame, path: Path) -> None:
     fmt = {"time": "%.4f"}
     formats = [fmt.get(c, "%.2f" if "_mag_" in c else "%.5f" if "_gyr_" in c else "%.4f") for c in df.columns]
     with path.open("w") as f:
@@ -559,7 +559,7 @@ def generate_subject(
                 rest = pose_vector(movement, pose, overrides)
                 rec = simulate_recording(movement, cfg, errors, heading + rng.normal(0, 0.2), rng, rest)
                 data, truth = recording_tables(rec, cfg)
-                _write_csv(data, tmp / f"{movement}_{take}.csv")
+                write_recording_csv(data, tmp / f"{movement}_{take}.csv")
                 truth.to_csv(tmp / f"{movement}_{take}.truth.csv", index=False, float_format="%.4f")
                 if rec.tremor_envelope is not None:
                     envelopes.append(rec.tremor_envelope[rec.tremor_on])

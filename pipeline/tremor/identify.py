@@ -8,10 +8,11 @@ Per recording and joint (angles in deg, ``pipeline.arm.MEASURED_JOINTS``), at th
   the detrended angle; per subject the recordings' PSDs averaged, weighted by length;
 * dominant frequency: the subject spectrum's peak in the band (parabolic interpolation on the dB
   scale), harmonic: its peak within ``harmonic_search_hz`` of twice that, with its amplitude ratio;
-* amplitude: the Hilbert envelope of the fundamental (band-pass ± ``fundamental_halfwidth_hz``
-  around the dominant frequency), averaged where it exceeds ``active_fraction`` of its 95th
-  percentile (the tremor's active part; the envelope's own spread there is how the amplitude
-  varies over the recording);
+* amplitude: the Hilbert envelope of the fundamental (the detrended angle band-passed to the
+  dominant frequency ± ``fundamental_halfwidth_hz``, corrected for the filter's gain there),
+  averaged where the tremor is on (``spectral.active_mask``: above ``active_fraction`` of its 95th
+  percentile, less ``active_erode_s`` at each edge), unbiased at any modulation depth up to 0.6;
+  the envelope's own spread there is how the amplitude varies over the recording;
 * torque: ``τ = I·q̈ + D·q̇ + K·q`` on the band-passed angles (rad), the body's I, D, K (N·m), its
   envelope's mean over the same samples, the 99th percentile of |τ| (the peak), and its
   harmonic's amplitude over its fundamental's (the simulation's harmonic level is the torque's).
@@ -28,6 +29,8 @@ import numpy as np
 from scipy import signal
 
 from pipeline.arm import JOINTS, MEASURED_JOINTS
+from pipeline.tremor.spectral import TooShort, active_mask, bandpass_sos, fundamental_envelope, spectral_peak
+from pipeline.tremor.wrist import WristTremorConfig
 
 SCHEMA = "tremor/1"
 
@@ -46,11 +49,13 @@ class TremorIdentificationConfig:
     frequency_step_hz: float = 0.02  # spectrum grid (zero padding), Hz
     fundamental_halfwidth_hz: float = 1.0  # half-width of the band around the dominant frequency, Hz
     harmonic_search_hz: float = 0.6  # the harmonic is sought within this of twice the fundamental, Hz
-    active_fraction: float = 0.5  # active tremor: envelope above this × its 95th percentile
+    active_fraction: float = 0.2  # tremor on: envelope above this × its 95th percentile ...
+    active_erode_s: float = 0.5  # ... less this at each edge of the stretches, s
     min_amplitude_deg: float = 0.4  # smaller amplitudes are not tremor, deg
     min_peak_ratio: float = 10.0  # the band's PSD peak over its median, at least
     spectrum_max_hz: float = 20.0  # the JSON's spectrum runs from 0 to this, Hz
     envelope_step_s: float = 0.25  # the JSON's per-recording envelope is sampled at this step, s
+    wrist: WristTremorConfig = field(default_factory=WristTremorConfig)  # the wrist path's own (pipeline/tremor/wrist.py)
 
     def problems(self) -> list[str]:
         lo, hi = self.band_hz
@@ -60,9 +65,11 @@ class TremorIdentificationConfig:
         out += [f"{k} must be > 0, got {getattr(self, k)}" for k in positive if not getattr(self, k) > 0]
         if not 0 < self.active_fraction < 1:
             out.append(f"active_fraction must be in (0, 1), got {self.active_fraction}")
+        if self.active_erode_s < 0:
+            out.append(f"active_erode_s must be >= 0, got {self.active_erode_s}")
         if self.min_amplitude_deg < 0:
             out.append(f"min_amplitude_deg must be >= 0, got {self.min_amplitude_deg}")
-        return out
+        return out + self.wrist.problems()
 
 
 @dataclass
@@ -78,14 +85,6 @@ class JointRecording:
     torque_harmonic_ratio: float | None  # the torque's harmonic over its fundamental (envelope means)
     envelope_deg: list[float]  # the fundamental's envelope every ``envelope_step_s``
     active_s: float  # time the envelope counts as active, s
-
-
-class TooShort(ValueError):
-    """A recording too short (or too slowly sampled) for the tremor band."""
-
-
-def _sos(lo: float, hi: float, fs: float) -> np.ndarray:
-    return signal.butter(4, [lo, min(hi, 0.45 * fs)], btype="bandpass", fs=fs, output="sos")
 
 
 def check_recording(n: int, fs: float, cfg: TremorIdentificationConfig) -> None:
@@ -105,20 +104,6 @@ def spectrum(q_deg: np.ndarray, fs: float, cfg: TremorIdentificationConfig) -> t
     return f, p
 
 
-def _peak(f: np.ndarray, p: np.ndarray, lo: float, hi: float) -> tuple[float, float]:
-    """(frequency, PSD) of the largest value of ``p`` in [lo, hi], interpolated on the dB scale."""
-    idx = np.flatnonzero((f >= lo) & (f <= hi))
-    if idx.size == 0:
-        return float("nan"), 0.0
-    i = idx[np.argmax(p[idx])]
-    if 0 < i < len(f) - 1 and min(p[i - 1], p[i], p[i + 1]) > 0:
-        a, b, c = np.log(p[i - 1 : i + 2])
-        denom = a - 2 * b + c
-        shift = float(np.clip(0.5 * (a - c) / denom, -0.5, 0.5)) if b >= max(a, c) and denom < 0 else 0.0
-        return float(f[i] + shift * (f[1] - f[0])), float(p[i])
-    return float(f[i]), float(p[i])
-
-
 def joint_torques(q_band_rad: np.ndarray, fs: float, inertia: np.ndarray, damping: np.ndarray, stiffness: np.ndarray) -> np.ndarray:
     """τ [N, 5] N·m = I·q̈ + D·q̇ + K·q of band-passed measured-joint angles [N, 5] (rad); the wrist
     joints of the 7-joint model are taken as still."""
@@ -133,12 +118,6 @@ def joint_torques(q_band_rad: np.ndarray, fs: float, inertia: np.ndarray, dampin
     return tau[:, :n_meas]
 
 
-def _envelope(x: np.ndarray, centre: float, halfwidth: float, fs: float) -> np.ndarray:
-    """Hilbert envelope of ``x`` band-passed to ``centre`` ± ``halfwidth`` Hz."""
-    narrow = signal.sosfiltfilt(_sos(max(0.5, centre - halfwidth), centre + halfwidth, fs), x, padtype="even")
-    return np.abs(signal.hilbert(narrow))
-
-
 def analyse_recording(
     q_deg: np.ndarray, fs: float, f0: np.ndarray, fh: np.ndarray, body: tuple[np.ndarray, np.ndarray, np.ndarray],
     cfg: TremorIdentificationConfig,
@@ -147,20 +126,21 @@ def analyse_recording(
     Hz (NaN: the band's centre), torque (its harmonic at ``fh`` [5] Hz, NaN: none). See the module
     docstring."""
     lo, hi = cfg.band_hz
-    band = signal.sosfiltfilt(_sos(lo, hi, fs), q_deg - q_deg.mean(axis=0), axis=0, padtype="even")
+    centred = q_deg - q_deg.mean(axis=0)
+    band = signal.sosfiltfilt(bandpass_sos(lo, hi, fs), centred, axis=0, padtype="even")
     tau = joint_torques(np.deg2rad(band), fs, *body)
     step = max(1, int(round(cfg.envelope_step_s * fs)))
     out = []
     for j in range(q_deg.shape[1]):
         centre = f0[j] if np.isfinite(f0[j]) else 0.5 * (lo + hi)
         w = cfg.fundamental_halfwidth_hz
-        env = _envelope(band[:, j], centre, w, fs)
-        active = env >= cfg.active_fraction * np.percentile(env, 95)
+        env = fundamental_envelope(centred[:, j], centre, w, fs)
+        active = active_mask(env, fs, cfg.active_fraction, cfg.active_erode_s)
         tau_env = np.abs(signal.hilbert(tau[:, j]))
         tau_h = None
         if np.isfinite(fh[j]) and fh[j] + w < 0.45 * fs:
-            fund_tau = _envelope(tau[:, j], centre, w, fs)[active].mean()
-            tau_h = float(_envelope(tau[:, j], fh[j], w, fs)[active].mean() / max(fund_tau, 1e-12))
+            fund_tau = fundamental_envelope(tau[:, j], centre, w, fs)[active].mean()
+            tau_h = float(fundamental_envelope(tau[:, j], fh[j], w, fs)[active].mean() / max(fund_tau, 1e-12))
         out.append(
             JointRecording(
                 band_power_deg2=float(np.var(band[:, j])),
@@ -212,10 +192,10 @@ def identify(
     f0, fh = np.full(n_joints, np.nan), np.full(n_joints, np.nan)
     peaks = []
     for j in range(n_joints):
-        freq, peak = _peak(grid, psd[:, j], lo, hi)
+        freq, peak = spectral_peak(grid, psd[:, j], lo, hi)
         in_band = psd[(grid >= lo) & (grid <= hi), j]
         ratio = peak / max(float(np.median(in_band)), 1e-30)
-        h_freq, h_peak = _peak(grid, psd[:, j], 2 * freq - cfg.harmonic_search_hz, 2 * freq + cfg.harmonic_search_hz)
+        h_freq, h_peak = spectral_peak(grid, psd[:, j], 2 * freq - cfg.harmonic_search_hz, 2 * freq + cfg.harmonic_search_hz)
         h_found = bool(np.isfinite(h_freq) and h_freq <= hi and h_peak > 0)
         f0[j], fh[j] = freq, h_freq if h_found else np.nan
         peaks.append((freq, peak, ratio, h_freq, h_peak, h_found))

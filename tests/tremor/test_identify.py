@@ -7,6 +7,7 @@ import pytest
 
 from pipeline.sim.anatomy import D_NOMINAL, I_NOMINAL, K_NOMINAL
 from pipeline.tremor.identify import RecordingAngles, TooShort, TremorIdentificationConfig, check_recording, identify, joint_torques
+from pipeline.tremor.spectral import spectral_peak
 
 RATE = 100.0
 BODY = (I_NOMINAL, D_NOMINAL, K_NOMINAL)
@@ -106,9 +107,7 @@ def test_config_problems():
 
 
 def test_a_spectrum_falling_from_the_band_edge_peaks_inside_the_band():
-    from pipeline.tremor.identify import _peak
-
     f = np.arange(0, 20, 0.02)
     p = 1.0 / (1.0 + f) ** 4  # largest at the band's low edge, rising further below it
-    freq, _ = _peak(f, p, 3.0, 13.0)
+    freq, _ = spectral_peak(f, p, 3.0, 13.0)
     assert 3.0 <= freq <= 3.02

@@ -17,7 +17,7 @@ def test_section_has_a_table_and_a_figure_per_subject(tmp_path):
         paths.append(tmp_path / f"{name}.json")
         paths[-1].write_text(json.dumps({"subject": name, "source": "truth", **doc}))
     text, figures = tremor_section(paths, tmp_path / "reports")
-    assert "### p1: tremor at 5.70 Hz on EFE 1.99°" in text
+    assert "### p1: tremor at 5.70 Hz on EFE 2.01°" in text
     assert "### calm: no tremor found" in text
     assert text.count("| SFE |") == 2 and "no tremor found: amplitude" in text
     assert [f.name for f in figures] == ["tremor_calm.png", "tremor_p1.png"]
