@@ -127,7 +127,7 @@ def check_wrist_recording(rec: WristRecording, band_hz: list[float], min_duratio
     if len(rec.t) != n:
         raise DataError(where, f"{len(rec.t)} times for {n} samples")
     for label, x in (("time", rec.t), ("gyro", gyr), ("acc", rec.acc_m_s2)):
-        bad = None if x is None else np.flatnonzero(~np.isfinite(np.asarray(x, float).reshape(n, -1)).any(axis=1))
+        bad = None if x is None else np.flatnonzero((~np.isfinite(np.asarray(x, float))).reshape(n, -1).any(axis=1))
         if bad is not None and bad.size:
             raise DataError(where, f"{label} is NaN or infinite at sample {int(bad[0])}")
     if n > 1 and not np.all(np.diff(rec.t) > 0):
@@ -308,7 +308,7 @@ def summarise(analyses: list[_Analysis], cfg) -> dict:
     fs_min = min(a.rec.rate_hz for a in analyses)
     h_lo, h_hi = 2 * freq - cfg.harmonic_search_hz, min(2 * freq + cfg.harmonic_search_hz, 0.45 * fs_min)
     h_freq, h_peak = spectral_peak(grid, psd, h_lo, h_hi) if h_hi > h_lo else (float("nan"), 0.0)
-    h_found = bool(np.isfinite(h_freq) and h_peak > 0 and peak > 0)
+    h_found = bool(tremor and np.isfinite(h_freq) and h_peak > 0 and peak > 0)  # no tremor: no harmonic to speak of
     h_rate = float(np.sqrt(h_peak / peak)) if h_found else None
     env = np.concatenate([a.envelope[k] for a, k, _ in use])
     env_deg = np.concatenate([a.envelope[k] / (2 * np.pi * w.dominant_hz) for a, k, w in use])

@@ -111,3 +111,25 @@ def test_a_spectrum_falling_from_the_band_edge_peaks_inside_the_band():
     p = 1.0 / (1.0 + f) ** 4  # largest at the band's low edge, rising further below it
     freq, _ = spectral_peak(f, p, 3.0, 13.0)
     assert 3.0 <= freq <= 3.02
+
+
+@pytest.mark.parametrize("f, depth", [(5.0, 0.5), (3.5, 0.6)])
+def test_amplitude_is_unbiased_on_generated_subjects_at_deep_modulation(f, depth):
+    """virtual_subject's tremor on its movements (truth angles at 100 Hz): the amplitude is A_j times
+    the mean modulation where the tremor is on (tremor.truth.yaml's amplitude_deg), within 5 %."""
+    from pipeline.imu import virtual_subject as vs
+    from pipeline.imu.formats import MOVEMENTS
+
+    tremor = vs.VirtualTremor(frequency_hz=f, modulation_depth=depth)
+    rng = np.random.default_rng(7)
+    recs, on = [], []
+    for movement in MOVEMENTS:
+        plan = vs.plan_movement(movement, rng)
+        t = np.arange(int(round(plan.duration_s * RATE))) / RATE
+        e = vs.motion_envelope(plan, t)
+        dq, mod = vs.tremor_angles_deg(tremor, vs.draw_tremor(rng), e, t)
+        recs.append(RecordingAngles(movement, movement, 1, RATE, vs.joint_angles_deg(plan, t) + dq))
+        on.append(mod[e >= 1 - 1e-9])
+    out = identify(recs, BODY, CFG)
+    for joint, peak in tremor.amplitudes.items():
+        assert out["joints"][joint]["amplitude_deg"] == pytest.approx(peak * np.concatenate(on).mean(), rel=0.05), joint
