@@ -9,6 +9,7 @@ stages:
       deps:
         - raw/${item}
         - pipeline/imu/formats.py
+        - pipeline/imu/readers.py
         - pipeline/imu/validate.py
         - pipeline/imu/ingest.py
         - pipeline/stages/ingest.py
@@ -42,6 +43,8 @@ stages:
         - processed/orientation/${item}.parquet
         - pipeline/arm.py
         - pipeline/imu/formats.py
+        - pipeline/imu/readers.py         # *.truth.csv through ingest.read_truth
+        - pipeline/imu/ingest.py
         - pipeline/imu/calibration.py
         - pipeline/imu/joint_angles.py
         - pipeline/imu/reference.py
@@ -63,6 +66,8 @@ stages:
         - processed/orientation/${item}.parquet
         - pipeline/arm.py
         - pipeline/imu/formats.py
+        - pipeline/imu/readers.py         # *.truth.csv through ingest.read_truth
+        - pipeline/imu/ingest.py
         - pipeline/imu/calibration.py
         - pipeline/imu/joint_angles.py
         - pipeline/imu/reference.py

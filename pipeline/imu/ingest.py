@@ -1,10 +1,13 @@
 """Ingest: read a subject's raw recordings, validate them, convert to SI units in the sensor frame
 and resample to one uniform rate; the result is the processed IMU table (one row per sample).
 
-Table columns: ``recording`` (file stem), ``movement``, ``take``, ``t`` (s from 0, uniform), then
-per segment present ``{segment}_acc_x/y/z`` (m/s², specific force), ``{segment}_gyr_x/y/z``
-(rad/s) and, where the sensor has one, ``{segment}_mag_x/y/z`` (µT), all in the sensor frame.
-Metadata: subject, sample_rate_hz, sensors {segment: {id, mounting_wxyz}}, body, reference_source.
+Table columns: ``recording`` (the file's recording name), ``movement`` (its task: one of the four
+movements or a free-form task such as ``rest``, formats.parse_recording_name), ``take`` (int >= 1),
+``t`` (s from 0, uniform), then per segment present ``{segment}_acc_x/y/z`` (m/s², specific
+force), ``{segment}_gyr_x/y/z`` (rad/s) and, where the sensor has one, ``{segment}_mag_x/y/z``
+(µT), all in the sensor frame. Rows: the four movements first (in MOVEMENTS order), then the
+other tasks by name, each by take. Metadata: subject, sample_rate_hz (the table's), sensors
+{segment: {id, mounting_wxyz}}, body, reference_source, recording_rates_hz (each file's own rate).
 """
 
 from __future__ import annotations
@@ -19,19 +22,26 @@ import pandas as pd
 from scipy.signal import butter, sosfiltfilt
 
 from pipeline.errors import DataError
-from pipeline.imu import validate
+from pipeline.imu import readers, validate
 from pipeline.imu.formats import (
     AXES,
     MOVEMENTS,
+    SEGMENTS,
     TRUTH_COLUMNS,
+    TRUTH_SUFFIX,
     UNIT_TO_SI,
+    ImportDescription,
     SubjectSpec,
+    is_movement,
     load_subject,
     parse_recording_name,
 )
+from pipeline.imu.readers import RawRecording
 from pipeline.imu.validate import ValidationConfig
 
 INDEX_COLUMNS: tuple[str, ...] = ("recording", "movement", "take", "t")
+#: ``*.truth.csv``: our CSV layout (comma, one header line of exactly its columns).
+TRUTH_LAYOUT = ImportDescription(exact_header=True)
 
 
 @dataclass
@@ -48,16 +58,12 @@ def imu_columns(segment: str, quantity: str) -> list[str]:
     return [f"{segment}_{quantity}_{a}" for a in AXES]
 
 
-def to_si(spec: SubjectSpec, raw: pd.DataFrame) -> dict[str, dict[str, np.ndarray]]:
+def to_si(raw: RawRecording) -> dict[str, dict[str, np.ndarray]]:
     """Sensor id -> quantity -> [N, 3] values in m/s², rad/s, µT (sensor frame)."""
-    out: dict[str, dict[str, np.ndarray]] = {}
-    for s in spec.sensors:
-        out[s.id] = {}
-        for quantity in ("acc", "gyr", "mag"):
-            unit = getattr(s.units, quantity)
-            if unit is not None:
-                out[s.id][quantity] = raw[s.columns(quantity)].to_numpy() * UNIT_TO_SI[quantity][unit]
-    return out
+    return {
+        sid: {q: v * UNIT_TO_SI[q][getattr(raw.units[sid], q)] for q, v in quantities.items()}
+        for sid, quantities in raw.values.items()
+    }
 
 
 def resample(time: np.ndarray, values: np.ndarray, rate_hz: float, source_rate_hz: float, antialias: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -72,39 +78,72 @@ def resample(time: np.ndarray, values: np.ndarray, rate_hz: float, source_rate_h
     return grid, out
 
 
-def load_recording(path: Path, spec: SubjectSpec, cfg: IngestConfig) -> tuple[pd.DataFrame, tuple[float, float]]:
-    """One validated recording as processed-table rows (SI, uniform rate, t from 0), and the first
-    and last raw timestamp (s)."""
-    movement, take = parse_recording_name(path.name[: -len(".csv")], path)
-    raw = validate.read_csv_checked(path, spec.csv_columns())
-    time = raw["time"].to_numpy()
-    validate.check_time(path, time, spec.sample_rate_hz, cfg.validation)
-    si = to_si(spec, raw)
-    validate.check_sensor_physics(path, spec, raw, si, cfg.validation)
+@dataclass
+class CheckedRecording:
+    """One validated recording: its name, task and take, sample times (s, the file's clock or
+    i / rate), its rate (Hz) and the SI values (sensor id -> quantity -> [N, 3])."""
+
+    path: Path
+    name: str
+    task: str
+    take: int
+    time: np.ndarray
+    rate_hz: float
+    si: dict[str, dict[str, np.ndarray]]
+
+
+def read_checked(path: Path, spec: SubjectSpec, cfg: IngestConfig) -> CheckedRecording:
+    """Read one recording file and run every check of pipeline.imu.validate on it."""
+    name = spec.recording_name(path)
+    task, take = parse_recording_name(name, path)
+    raw = readers.read_recording(path, spec)
+    if raw.time_s is None:
+        assert raw.rate_hz is not None  # formats: a file without a clock has a declared rate
+        validate.check_samples(path, raw.n, cfg.validation)
+        rate, time = raw.rate_hz, np.arange(raw.n) / raw.rate_hz
+    else:
+        rate = validate.check_time(path, raw.time_s, raw.rate_hz, cfg.validation, raw.where, raw.time_label, raw.rate_from)
+        time = raw.time_s
+    si = to_si(raw)
+    validate.check_sensor_physics(path, spec, raw, si, rate, cfg.validation)
+    return CheckedRecording(path, name, task, take, time, rate, si)
+
+
+def recording_rows(rec: CheckedRecording, spec: SubjectSpec, rate_hz: float, antialias: bool) -> pd.DataFrame:
+    """A checked recording as processed-table rows at ``rate_hz`` (t from 0)."""
     names, blocks = [], []
     for segment in spec.segments:
         sensor = spec.sensor(segment)
-        for quantity, values in si[sensor.id].items():
+        for quantity, values in rec.si[sensor.id].items():
             names += imu_columns(segment, quantity)
             blocks.append(values)
-    rate = cfg.target_rate_hz or spec.sample_rate_hz
-    t, values = resample(time, np.hstack(blocks), rate, spec.sample_rate_hz, cfg.antialias)
+    t, values = resample(rec.time, np.hstack(blocks), rate_hz, rec.rate_hz, antialias)
     df = pd.DataFrame(values, columns=names)
     df.insert(0, "t", t)
-    df.insert(0, "take", np.int64(take))
-    df.insert(0, "movement", movement)
-    df.insert(0, "recording", path.name[: -len(".csv")])
-    return df, (float(time[0]), float(time[-1]))
+    df.insert(0, "take", np.int64(rec.take))
+    df.insert(0, "movement", rec.task)
+    df.insert(0, "recording", rec.name)
+    return df
+
+
+def load_recording(path: Path, spec: SubjectSpec, cfg: IngestConfig) -> tuple[pd.DataFrame, tuple[float, float]]:
+    """One validated recording as processed-table rows (SI, uniform rate, t from 0) at
+    ``cfg.target_rate_hz`` or its own rate, and its first and last sample time (s)."""
+    rec = read_checked(path, spec, cfg)
+    return recording_rows(rec, spec, cfg.target_rate_hz or rec.rate_hz, cfg.antialias), (float(rec.time[0]), float(rec.time[-1]))
 
 
 def read_truth(path: str | Path) -> pd.DataFrame:
-    """A ``<recording>.truth.csv``: ``time`` (s, the recording's clock) then TRUTH_COLUMNS (deg)."""
+    """A ``<recording>.truth.csv``: ``time`` (s, the recording's clock) then TRUTH_COLUMNS (deg);
+    DataError naming the file and line for a bad header, line or number, or time not increasing."""
     path = Path(path)
-    df = validate.read_csv_checked(path, ["time", *TRUTH_COLUMNS])
+    columns = ["time", *TRUTH_COLUMNS]
+    values, _, _, first = readers.read_table(path, TRUTH_LAYOUT, columns, exact=columns)
+    df = pd.DataFrame(values, columns=columns)
     dt = np.diff(df["time"].to_numpy())
     if len(df) < 2 or (dt <= 0).any():
         row = int(np.flatnonzero(dt <= 0)[0]) + 1 if len(df) >= 2 else 0
-        raise DataError(path, f"line {row + 2}, column time: timestamps must increase strictly")
+        raise DataError(path, f"line {first + row}, column time: timestamps must increase strictly")
     return df
 
 
@@ -120,6 +159,17 @@ def _check_truth(path: Path, raw_time: tuple[float, float], rate_hz: float) -> N
         )
 
 
+def recording_order(task: str, take: int) -> tuple[int, str, int]:
+    """Sort key of a recording: the four movements first (MOVEMENTS order), then tasks by name."""
+    return (MOVEMENTS.index(task) if is_movement(task) else len(MOVEMENTS), task, take)
+
+
+def output_rate(spec: SubjectSpec, rates: list[float], cfg: IngestConfig) -> float:
+    """The table's rate: ``ingest.target_rate_hz``, else the subject's declared rate, else the
+    lowest of its recordings' rates (no recording is upsampled)."""
+    return float(cfg.target_rate_hz or spec.sample_rate_hz or min(rates))
+
+
 def ingest_subject(directory: str | Path, cfg: IngestConfig | None = None) -> tuple[pd.DataFrame, dict[str, Any]]:
     """Validate and convert every recording of the subject in ``directory``: (table, metadata)."""
     cfg = cfg or IngestConfig()
@@ -129,28 +179,32 @@ def ingest_subject(directory: str | Path, cfg: IngestConfig | None = None) -> tu
     spec = load_subject(directory)
     paths = spec.recordings()
     if not paths:
-        raise DataError(directory, "no recordings (<movement>_<take>.csv) found")
-
-    def order(p: Path) -> tuple[int, int]:
-        movement, take = parse_recording_name(p.stem, p)
-        return MOVEMENTS.index(movement), take
-
-    paths.sort(key=order)
-    stems = {p.stem for p in paths}
-    for truth in sorted(directory.glob("*.truth.csv")):
-        if truth.name[: -len(".truth.csv")] not in stems:
+        raise DataError(directory, f"no recordings (<task>_<take>{spec.layout.suffix} or <task>{spec.layout.suffix}) found")  # type: ignore[union-attr]
+    labels = {p: parse_recording_name(spec.recording_name(p), p) for p in paths}
+    seen: dict[tuple[str, int], Path] = {}
+    for p, key in labels.items():
+        if key in seen:
+            raise DataError(p, f"the same recording as {seen[key].name} (task {key[0]}, take {key[1]}): keep one")
+        seen[key] = p
+    paths.sort(key=lambda p: recording_order(*labels[p]))
+    names = {spec.recording_name(p) for p in paths}
+    for truth in sorted(directory.glob("*" + TRUTH_SUFFIX)):
+        if truth.name[: -len(TRUTH_SUFFIX)] not in names:
             raise DataError(truth, "truth file without a recording of the same name")
-    tables = []
+    recs = []
     for path in paths:
-        df, raw_time = load_recording(path, spec, cfg)
-        truth = path.with_name(path.stem + ".truth.csv")
+        rec = read_checked(path, spec, cfg)
+        truth = path.with_name(rec.name + TRUTH_SUFFIX)
         if truth.exists():
-            _check_truth(truth, raw_time, spec.sample_rate_hz)
+            _check_truth(truth, (float(rec.time[0]), float(rec.time[-1])), rec.rate_hz)
         elif spec.reference_source == "truth":
             raise DataError(truth, "missing: subject.yaml says reference_source: truth")
-        tables.append(df)
-    table = pd.concat(tables, ignore_index=True)
-    return table, table_metadata(spec, cfg.target_rate_hz or spec.sample_rate_hz)
+        recs.append(rec)
+    rate = output_rate(spec, [r.rate_hz for r in recs], cfg)
+    table = pd.concat([recording_rows(r, spec, rate, cfg.antialias) for r in recs], ignore_index=True)
+    meta = table_metadata(spec, rate)
+    meta["recording_rates_hz"] = {r.name: float(r.rate_hz) for r in recs}
+    return table, meta
 
 
 def table_metadata(spec: SubjectSpec, rate_hz: float) -> dict[str, Any]:
@@ -178,6 +232,4 @@ def read_imu_table(path: str | Path) -> tuple[pd.DataFrame, dict[str, Any]]:
 
 def segments_in(table: pd.DataFrame) -> list[str]:
     """Segments with columns in a processed table, e.g. ['torso', 'upper_arm', 'forearm']."""
-    from pipeline.imu.formats import SEGMENTS
-
     return [s for s in SEGMENTS if f"{s}_acc_x" in table.columns]

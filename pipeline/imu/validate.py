@@ -1,8 +1,8 @@
 """Checks of one raw recording; each failure is a DataError naming the file, the line or column and
 the problem.
 
-Structure: header (missing, extra, repeated columns), field count per line (truncated lines),
-numbers, NaN/Inf. Time: strictly increasing, no gap longer than ``max_gap_s``, the declared rate.
+Structure (header, field counts, numbers, NaN/Inf) is checked where a file is read
+(pipeline.imu.readers). Time: strictly increasing, no gap longer than ``max_gap_s``, the declared rate.
 Physics (after conversion to SI): saturation (values at the declared full-scale range, or a
 flat-topped run at a column's extreme), gravity magnitude at rest, and gyro units:
   * magnitude: a human arm does not turn faster than ``max_rate_rad_s`` (2000 °/s);
@@ -16,16 +16,16 @@ flat-topped run at a column's extreme), gravity magnitude at rest, and gyro unit
 
 from __future__ import annotations
 
-import io
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 from scipy.signal import butter, sosfiltfilt
 
 from pipeline.errors import DataError
-from pipeline.imu.formats import STANDARD_GRAVITY, UNIT_TO_SI, SensorSpec, SubjectSpec
+from pipeline.imu.formats import STANDARD_GRAVITY, UNIT_TO_SI, SensorSpec, SubjectSpec, Units
+from pipeline.imu.readers import RawRecording
 
 DEG = np.pi / 180.0
 
@@ -65,65 +65,23 @@ class ValidationConfig:
     gyro_units: GyroUnitsConfig = field(default_factory=GyroUnitsConfig)
 
 
-def _line(row: int) -> int:
-    """File line number (1-based, header = line 1) of data row ``row`` (0-based)."""
-    return row + 2
-
-
-# --- structure ---------------------------------------------------------------------------------
-
-
-def read_csv_checked(path: Path, expected: list[str]) -> pd.DataFrame:
-    """The CSV as float columns ``expected``; DataError on any structural problem."""
-    try:
-        text = path.read_text()
-    except UnicodeDecodeError:
-        raise DataError(path, "not a text file") from None
-    lines = text.splitlines()
-    if not lines or not lines[0].strip():
-        raise DataError(path, "empty file (no header line)")
-    header = [c.strip() for c in lines[0].split(",")]
-    repeated = sorted({c for c in header if header.count(c) > 1})
-    if repeated:
-        raise DataError(path, f"header: column(s) {', '.join(repeated)} given more than once")
-    missing = [c for c in expected if c not in header]
-    extra = [c for c in header if c not in expected]
-    if missing:
-        raise DataError(path, f"header: missing column(s) {', '.join(missing)}")
-    if extra:
-        raise DataError(path, f"header: unexpected column(s) {', '.join(extra)} (not declared in subject.yaml)")
-    n = len(header)
-    for i, line in enumerate(lines[1:], start=2):
-        count = line.count(",") + 1
-        if not line.strip():
-            raise DataError(path, f"line {i}: empty line")
-        if count != n:
-            kind = "truncated line" if count < n else "too many fields"
-            raise DataError(path, f"line {i}: {kind} ({count} of {n} fields)")
-    if len(lines) < 2:
-        raise DataError(path, "no data rows")
-    df = pd.read_csv(io.StringIO(text), skipinitialspace=True)
-    df.columns = header
-    for col in df.columns:
-        if not pd.api.types.is_numeric_dtype(df[col]):
-            numeric = pd.to_numeric(df[col], errors="coerce")
-            bad = numeric.isna() & df[col].notna()
-            row = int(np.flatnonzero(bad.to_numpy())[0])
-            raise DataError(path, f"line {_line(row)}, column {col}: not a number {df[col].iloc[row]!r}")
-    values = df.to_numpy(dtype=float)
-    bad_rows, bad_cols = np.nonzero(~np.isfinite(values))
-    if bad_rows.size:
-        r, c = int(bad_rows[0]), int(bad_cols[0])
-        what = "NaN (empty or 'nan')" if np.isnan(values[r, c]) else f"{values[r, c]} (infinite)"
-        raise DataError(path, f"line {_line(r)}, column {header[c]}: {what}; {bad_rows.size} non-finite value(s) in all")
-    return df[expected].astype(float)
-
-
 # --- time --------------------------------------------------------------------------------------
 
 
-def check_time(path: Path, time: np.ndarray, declared_rate_hz: float, cfg: ValidationConfig) -> None:
-    """Strictly increasing, no gap > max_gap_s, median rate within tolerance of the declared rate."""
+def _csv_line(row: int) -> str:
+    """``line <n>`` of data row ``row`` (from 0) of a CSV whose line 1 is the header."""
+    return f"line {row + 2}"
+
+
+def check_time(
+    path: Path, time: np.ndarray, declared_rate_hz: float | None, cfg: ValidationConfig,
+    where: Callable[[int], str] = _csv_line, column: str = "column time",
+    declared_as: str = "sample_rate_hz in subject.yaml",
+) -> float:
+    """Strictly increasing, no gap > max_gap_s and, where a rate is declared, a median rate within
+    tolerance of it. Returns the recording's rate (Hz): the declared one, else the measured one.
+    ``where(row)`` names a sample's place in the file, ``column`` the time column, ``declared_as``
+    what declared the rate (for messages)."""
     if len(time) < cfg.min_samples:
         raise DataError(path, f"only {len(time)} samples (at least {cfg.min_samples} needed)")
     dt = np.diff(time)
@@ -131,22 +89,27 @@ def check_time(path: Path, time: np.ndarray, declared_rate_hz: float, cfg: Valid
     if back.size:
         i = int(back[0]) + 1
         kind = "duplicate" if dt[i - 1] == 0 else "non-monotonic (decreasing)"
-        raise DataError(path, f"line {_line(i)}, column time: {kind} timestamp {time[i]:g} s after {time[i - 1]:g} s")
+        raise DataError(path, f"{where(i)}, {column}: {kind} timestamp {time[i]:g} s after {time[i - 1]:g} s")
     gaps = np.flatnonzero(dt > cfg.max_gap_s)
     if gaps.size:
         i = int(gaps[0]) + 1
         raise DataError(
             path,
-            f"line {_line(i)}, column time: gap of {dt[i - 1]:.3f} s before {time[i]:g} s "
+            f"{where(i)}, {column}: gap of {dt[i - 1]:.3f} s before {time[i]:g} s "
             f"(limit ingest.validation.max_gap_s = {cfg.max_gap_s} s); {gaps.size} gap(s) in all",
         )
     measured = 1.0 / float(np.median(dt))
+    if declared_rate_hz is None:
+        return float(f"{measured:.6g}")  # timestamps tell the rate to a few ppm at best
     if abs(measured / declared_rate_hz - 1.0) > cfg.rate_tolerance:
-        raise DataError(
-            path,
-            f"column time: measured sample rate {measured:.2f} Hz differs from sample_rate_hz "
-            f"{declared_rate_hz:g} Hz in subject.yaml",
-        )
+        raise DataError(path, f"{column}: measured sample rate {measured:.2f} Hz differs from {declared_as}")
+    return float(declared_rate_hz)
+
+
+def check_samples(path: Path, n: int, cfg: ValidationConfig) -> None:
+    """A recording without a clock still needs ``min_samples`` samples."""
+    if n < cfg.min_samples:
+        raise DataError(path, f"only {n} samples (at least {cfg.min_samples} needed)")
 
 
 # --- physics -----------------------------------------------------------------------------------
@@ -163,24 +126,28 @@ def _longest_run(mask: np.ndarray) -> tuple[int, int]:
     return int(ends[k] - starts[k]), int(starts[k])
 
 
-def check_saturation(path: Path, sensor: SensorSpec, raw: pd.DataFrame, cfg: SaturationConfig) -> None:
-    """Values (declared units) at the declared full-scale range, or flat-topped at a column's
-    extreme where that extreme could be a rail (|value| at least the smallest full scale in use).
-    The magnetometer is not checked (slow, coarsely quantised fields repeat their extremes)."""
+def check_saturation(
+    path: Path, sensor: SensorSpec, values: dict[str, np.ndarray], units: Units,
+    labels: dict[str, tuple[str, str, str]], cfg: SaturationConfig, where: Callable[[int], str] = _csv_line,
+) -> None:
+    """Values (``values``: quantity -> [N, 3] in ``units``, the file's) at the declared full-scale
+    range, or flat-topped at a column's extreme where that extreme could be a rail (|value| at least
+    the smallest full scale in use). The magnetometer is not checked (slow, coarsely quantised
+    fields repeat their extremes). ``labels``: the x, y, z columns' names for messages."""
     for quantity, full_scale, min_rail_si in (
         ("acc", sensor.acc_range, cfg.min_acc_rail_m_s2),
         ("gyr", sensor.gyr_range, cfg.min_gyr_rail_rad_s),
     ):
-        to_si = UNIT_TO_SI[quantity][getattr(sensor.units, quantity)]
-        for col in sensor.columns(quantity):
-            v = raw[col].to_numpy()
+        to_si = UNIT_TO_SI[quantity][getattr(units, quantity)]
+        for j, col in enumerate(labels[quantity]):
+            v = values[quantity][:, j]
             if full_scale is not None:
                 at_rail = np.flatnonzero(np.abs(v) >= cfg.range_fraction * full_scale)
                 if at_rail.size:
                     i = int(at_rail[0])
                     raise DataError(
                         path,
-                        f"line {_line(i)}, column {col}: saturated, {v[i]:g} at the declared range "
+                        f"{where(i)}, column {col}: saturated, {v[i]:g} at the declared range "
                         f"±{full_scale:g} ({at_rail.size} sample(s))",
                     )
             if np.ptp(v) == 0:
@@ -192,15 +159,17 @@ def check_saturation(path: Path, sensor: SensorSpec, raw: pd.DataFrame, cfg: Sat
                 if run >= cfg.min_run:
                     raise DataError(
                         path,
-                        f"line {_line(start)}, column {col}: saturated, flat-topped at {extreme:g} for "
+                        f"{where(start)}, column {col}: saturated, flat-topped at {extreme:g} for "
                         f"{run} consecutive samples (limit ingest.validation.saturation.min_run = {cfg.min_run})",
                     )
 
 
 def check_rest_gravity(
-    path: Path, sensor: SensorSpec, acc: np.ndarray, gyr: np.ndarray, rate_hz: float, cfg: RestConfig
+    path: Path, sensor: SensorSpec, acc: np.ndarray, gyr: np.ndarray, rate_hz: float, cfg: RestConfig,
+    columns: str | None = None, unit: str | None = None,
 ) -> None:
-    """The specific force while the sensor is still must have the magnitude of gravity (SI input)."""
+    """The specific force while the sensor is still must have the magnitude of gravity (SI input).
+    ``columns``/``unit``: how messages name the acc columns and their unit (default: our layout's)."""
     norm = np.linalg.norm(acc, axis=1)
     rest = np.linalg.norm(gyr, axis=1) < cfg.gyro_threshold_rad_s
     use_rest = rest.sum() >= cfg.min_rest_s * rate_hz
@@ -216,8 +185,8 @@ def check_rest_gravity(
     where = "at rest" if use_rest else "over the recording (no rest found)"
     raise DataError(
         path,
-        f"columns {sensor.id}_acc_*: acceleration magnitude {where} is {level:.3g} m/s² after converting from "
-        f"'{sensor.units.acc}', far from 9.81 (tolerance {cfg.acc_tolerance_m_s2} m/s²): wrong units?{hint}",
+        f"columns {columns or sensor.id + '_acc_*'}: acceleration magnitude {where} is {level:.3g} m/s² after converting from "
+        f"'{unit or sensor.units.acc}', far from 9.81 (tolerance {cfg.acc_tolerance_m_s2} m/s²): wrong units?{hint}",
     )
 
 
@@ -239,12 +208,14 @@ def rotation_paths_deg(acc: np.ndarray, gyr: np.ndarray, rate_hz: float, lowpass
 
 
 def check_gyro_units(
-    path: Path, sensor: SensorSpec, acc: np.ndarray, gyr: np.ndarray, rate_hz: float, cfg: GyroUnitsConfig
+    path: Path, sensor: SensorSpec, acc: np.ndarray, gyr: np.ndarray, rate_hz: float, cfg: GyroUnitsConfig,
+    columns: str | None = None, unit: str | None = None,
 ) -> None:
     """Gyro values (converted to rad/s from the declared unit) must be plausible for an arm and turn
-    as far as the gravity seen by the accelerometer turns (a wrong deg/rad unit is a factor 57)."""
-    cols = f"columns {sensor.id}_gyr_*"
-    declared = sensor.units.gyr
+    as far as the gravity seen by the accelerometer turns (a wrong deg/rad unit is a factor 57).
+    ``columns``/``unit``: how messages name the gyro columns and their unit (default: our layout's)."""
+    cols = f"columns {columns or sensor.id + '_gyr_*'}"
+    declared = unit or sensor.units.gyr
     peak = float(np.percentile(np.linalg.norm(gyr, axis=1), 99.9))
     if peak > cfg.max_rate_rad_s:
         raise DataError(
@@ -266,11 +237,14 @@ def check_gyro_units(
 
 
 def check_sensor_physics(
-    path: Path, spec: SubjectSpec, raw: pd.DataFrame, si: dict[str, dict[str, np.ndarray]], cfg: ValidationConfig
+    path: Path, spec: SubjectSpec, raw: RawRecording, si: dict[str, dict[str, np.ndarray]], rate_hz: float,
+    cfg: ValidationConfig,
 ) -> None:
-    """All physical checks of every sensor of one recording (``si``: sensor id -> quantity -> [N, 3])."""
+    """All physical checks of every sensor of one recording (``si``: sensor id -> quantity -> [N, 3]
+    in SI; ``rate_hz``: the recording's rate)."""
     for sensor in spec.sensors:
         acc, gyr = si[sensor.id]["acc"], si[sensor.id]["gyr"]
-        check_gyro_units(path, sensor, acc, gyr, spec.sample_rate_hz, cfg.gyro_units)
-        check_saturation(path, sensor, raw, cfg.saturation)
-        check_rest_gravity(path, sensor, acc, gyr, spec.sample_rate_hz, cfg.rest)
+        units, groups = raw.units[sensor.id], raw.groups[sensor.id]
+        check_gyro_units(path, sensor, acc, gyr, rate_hz, cfg.gyro_units, groups["gyr"], units.gyr)
+        check_saturation(path, sensor, raw.values[sensor.id], units, raw.labels[sensor.id], cfg.saturation, raw.where)
+        check_rest_gravity(path, sensor, acc, gyr, rate_hz, cfg.rest, groups["acc"], units.acc)
