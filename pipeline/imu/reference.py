@@ -14,6 +14,11 @@ Method (building blocks in pipeline.imu.calibration), chosen by ``heading``:
   carrying angle); each sensor's heading is found per recording from the static windows, taking
   the calibration pose as held there (deviations from it go into the reference as offsets).
 
+Only the recordings of the four movements (formats.MOVEMENTS) are calibrated and decomposed: they
+start and end at rest in the calibration pose; other tasks need not. A subject without upper_arm
+and forearm sensors, or without movement recordings, has an empty reference (``empty_reference``:
+no rows, ``empty_reason`` in its metadata).
+
 Without a torso sensor the torso is taken as upright and still, facing the forward of the
 calibration (R_ET = I in the shared earth frame). Joint angles: pipeline.arm's decomposition of
 R_TU = R_ET⁻¹·R_EU and R_UF = R_EU⁻¹·R_EF (pipeline.imu.joint_angles picks the continuous branch),
@@ -45,13 +50,15 @@ from pipeline.imu.calibration import (
     pose_rotations,
     static_window,
 )
-from pipeline.imu.formats import load_subject, parse_recording_name
+from pipeline.imu.formats import MOVEMENTS, SEGMENTS, is_movement, load_subject, parse_recording_name, read_text
+from pipeline.imu.ingest import read_truth
 from pipeline.imu.joint_angles import arm_angles, segment_in_earth
 from pipeline.imu.resample import resample
 
 log = logging.getLogger(__name__)
 
-SEGMENTS = ("torso", "upper_arm", "forearm")
+#: The segments the joint angles come from; a subject needs upper_arm and forearm (torso optional).
+ARM_SEGMENTS = ("torso", "upper_arm", "forearm")
 HEADING_MODES = ("auto", "magnetometer", "static_pose")
 
 
@@ -360,6 +367,22 @@ def _columns(df: pd.DataFrame, cols: list[str], path: str | Path) -> np.ndarray:
     return x
 
 
+def missing_arm_sensors(imu: pd.DataFrame, subject: str = "the subject") -> str | None:
+    """Why a subject's processed IMU table gives no joint angles, or None: the reason names the
+    segments it has where upper_arm or forearm is missing."""
+    present = [s for s in SEGMENTS if f"{s}_acc_x" in imu.columns]
+    if {"upper_arm", "forearm"} <= set(present):
+        return None
+    return (f"no arm sensors: joint angles need an upper_arm and a forearm sensor; {subject} has "
+            f"{', '.join(present) or 'none'}")  # fmt: skip
+
+
+def movement_rows(table: pd.DataFrame) -> pd.DataFrame:
+    """The rows of the four movements' recordings (the only ones calibrated and decomposed: the
+    other tasks need not start at rest)."""
+    return table[table["movement"].isin(MOVEMENTS)]
+
+
 def load_recordings(
     imu: pd.DataFrame,
     ori: pd.DataFrame,
@@ -369,15 +392,21 @@ def load_recordings(
     imu_path: str | Path = "imu table",
     ori_path: str | Path = "orientation table",
 ) -> list[Recording]:
-    """Split the processed IMU and orientation tables (same rows) into Recordings."""
-    segments = [s for s in SEGMENTS if f"{s}_qw" in ori.columns]
-    for seg in ("upper_arm", "forearm"):
-        if seg not in segments:
-            raise DataError(ori_path, f"no {seg} orientation (column '{seg}_qw'): the reference needs upper_arm and forearm")
+    """Split the processed IMU and orientation tables (same rows) into Recordings of the four
+    movements (recordings of other tasks are left out)."""
+    reason = missing_arm_sensors(imu)
+    if reason:
+        raise DataError(imu_path, reason)
+    segments = [s for s in ARM_SEGMENTS if f"{s}_acc_x" in imu.columns]
+    for seg in segments:
+        if f"{seg}_qw" not in ori.columns:
+            raise DataError(ori_path, f"no {seg} orientation (column '{seg}_qw') though {imu_path} has a {seg} sensor")
     if len(imu) != len(ori) or not (imu["recording"].to_numpy() == ori["recording"].to_numpy()).all():
         raise DataError(ori_path, f"rows do not match {imu_path} (recording labels differ)")
     if not np.allclose(imu["t"].to_numpy(float), ori["t"].to_numpy(float), atol=1e-6):
         raise DataError(ori_path, f"column 't' does not match {imu_path}")
+    keep = imu["movement"].isin(MOVEMENTS).to_numpy()
+    imu, ori = imu[keep], ori[keep]
     recs = []
     for name, idx in imu.groupby("recording", sort=False).indices.items():
         im, orr = imu.iloc[idx], ori.iloc[idx]
@@ -396,7 +425,7 @@ def load_recordings(
         t = im["t"].to_numpy(float)
         recs.append(Recording(str(name), movement, int(im["take"].iloc[0]), t - t[0], rate_hz, sensors, {s: all_pose[s] for s in segments}))
     if not recs:
-        raise DataError(imu_path, "no recordings")
+        raise DataError(imu_path, f"no recordings of the movements ({', '.join(MOVEMENTS)})")
     return recs
 
 
@@ -437,7 +466,7 @@ def reference_source(cfg: ReferenceConfig, subject_yaml: Path) -> str:
         return cfg.source
     if not subject_yaml.exists():
         raise ConfigError(subject_yaml, "subject description not found")
-    source = (yaml.safe_load(subject_yaml.read_text()) or {}).get("reference_source", "imu")
+    source = (yaml.safe_load(read_text(subject_yaml)) or {}).get("reference_source", "imu")
     if source not in ("imu", "truth"):
         raise ConfigError(subject_yaml, f"reference_source: '{source}' is not imu or truth")
     return source
@@ -461,7 +490,8 @@ def subject_angles(
     imu: pd.DataFrame, imu_meta: dict[str, Any], ori: pd.DataFrame, ori_meta: dict[str, Any],
     subject_yaml: str | Path, cfg: ReferenceConfig, imu_path: str | Path = "imu table", ori_path: str | Path = "orientation table",
 ) -> SubjectAngles:
-    """Calibrate a subject's sensors and decompose every recording into joint angles, at the
+    """Calibrate a subject's sensors and decompose every recording of the four movements into joint
+    angles (the other tasks need not start at rest, which the calibration needs), at the
     recordings' rate, before any filtering (the reference low-passes and resamples them; the tremor
     stage identifies the tremor in them)."""
     rate = float(ori_meta.get("sample_rate_hz") or imu_meta.get("sample_rate_hz") or 0)
@@ -475,11 +505,27 @@ def subject_angles(
     return SubjectAngles(recs, angles, rate, pose, overrides, calib)
 
 
+def empty_reference(subject: str, cfg: ReferenceConfig, source: str, reason: str) -> tuple[pd.DataFrame, dict[str, Any]]:
+    """A valid reference table with no rows, for a subject whose recordings give no reference;
+    its metadata says why (``empty_reason``). Training on it is refused (pipeline.sim.references)."""
+    dtypes = {"take": "int64", "step": "int64", "t": "float64", **dict.fromkeys(ANGLE_COLUMNS, "float64")}
+    table = pd.DataFrame({c: pd.Series(dtype=dtypes.get(c, "object")) for c in OUTPUT_COLUMNS})
+    log.warning("%s: empty reference: %s", subject, reason)
+    return table, {"subject": subject, "rate_hz": cfg.rate_hz, "source": source, "empty_reason": reason}
+
+
 def reference_from_imu(
     subject: str, imu: pd.DataFrame, imu_meta: dict[str, Any], ori: pd.DataFrame, ori_meta: dict[str, Any],
     subject_yaml: str | Path, cfg: ReferenceConfig, imu_path: str | Path = "imu table", ori_path: str | Path = "orientation table",
 ) -> tuple[pd.DataFrame, dict[str, Any]]:
-    """The reference table and metadata of one subject from its IMU and orientation tables."""
+    """The reference table and metadata of one subject from its IMU and orientation tables; an
+    empty table (``empty_reference``) where it has no upper_arm and forearm sensors or no
+    recording of the four movements."""
+    reason = missing_arm_sensors(imu, subject)
+    if reason is None and movement_rows(imu).empty:
+        reason = f"no movement recordings: the reference follows the four movements ({', '.join(MOVEMENTS)}); {subject} has none"
+    if reason:
+        return empty_reference(subject, cfg, "imu", reason)
     a = subject_angles(imu, imu_meta, ori, ori_meta, subject_yaml, cfg, imu_path, ori_path)
     parts = [_rows(subject, r.name, r.movement, r.take, r.t, np.rad2deg(q), cfg, cfg.lowpass_hz)
              for r, q in zip(a.recordings, a.angles_rad)]
@@ -492,20 +538,10 @@ def reference_from_imu(
 
 
 def read_truth_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """(t [N] s from 0, q [N, 5] deg) of a ``*.truth.csv``; DataError naming file, column, row."""
-    path = Path(path)
-    try:
-        df = pd.read_csv(path)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise DataError(path, f"not a readable CSV: {str(exc).splitlines()[0]}") from None
-    t = _columns(df, ["time"], path)[:, 0]
-    q = _columns(df, list(ANGLE_COLUMNS), path)
-    if len(t) < 2:
-        raise DataError(path, "fewer than two rows")
-    bad = np.flatnonzero(np.diff(t) <= 0)
-    if bad.size:
-        raise DataError(path, f"column 'time' row {bad[0] + 1}: not increasing ({t[bad[0]]} then {t[bad[0] + 1]})")
-    return t - t[0], q
+    """(t [N] s from 0, q [N, 5] deg) of a ``*.truth.csv`` (pipeline.imu.ingest.read_truth)."""
+    df = read_truth(path)
+    t = df["time"].to_numpy()
+    return t - t[0], df[list(ANGLE_COLUMNS)].to_numpy()
 
 
 def truth_recordings(raw_dir: str | Path) -> Iterator[tuple[str, str, int, np.ndarray, np.ndarray, Path]]:
@@ -523,7 +559,10 @@ def truth_recordings(raw_dir: str | Path) -> Iterator[tuple[str, str, int, np.nd
 
 
 def reference_from_truth(subject: str, raw_dir: str | Path, cfg: ReferenceConfig) -> tuple[pd.DataFrame, dict[str, Any]]:
-    """The reference table from ``raw/<subject>/*.truth.csv`` (resampled, no filtering)."""
+    """The reference table from the four movements' ``raw/<subject>/*.truth.csv`` (resampled, no
+    filtering); an empty one (``empty_reference``) where no truth file is of a movement."""
     parts = [_rows(subject, name, movement, take, t, q, cfg, 0.0)
-             for name, movement, take, t, q, _ in truth_recordings(raw_dir)]
+             for name, movement, take, t, q, _ in truth_recordings(raw_dir) if is_movement(movement)]
+    if not parts:
+        return empty_reference(subject, cfg, "truth", f"no movement recordings: no *.truth.csv of the four movements ({', '.join(MOVEMENTS)})")
     return pd.concat(parts, ignore_index=True), {"subject": subject, "rate_hz": cfg.rate_hz, "source": "truth"}

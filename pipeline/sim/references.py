@@ -67,6 +67,10 @@ def _read_one(path: Path) -> tuple[pd.DataFrame, float]:
     missing = [c for c in KEY_COLUMNS + ANGLE_COLUMNS if c not in df.columns]
     if missing:
         raise DataError(path, f"missing columns {missing}")
+    if df.empty:
+        why = meta.get("empty_reason", "the table has no rows")
+        raise DataError(path, f"no reference recordings ({why}): this subject cannot be trained or evaluated on; "
+                              "list only subjects with references in train.subjects")
     if "rate_hz" not in meta:
         raise DataError(path, "parquet metadata lacks 'rate_hz'")
     rate = float(meta["rate_hz"])
@@ -82,7 +86,8 @@ def _read_one(path: Path) -> tuple[pd.DataFrame, float]:
 def load_references(paths: str | Path | Iterable[str | Path]) -> list[Reference]:
     """References from reference parquet files (or a directory of ``*.parquet``), sorted by name.
 
-    Raises DataError naming the file for a missing/corrupt file, missing columns, non-finite angles,
+    Raises DataError naming the file for a missing/corrupt file, missing columns, a table without
+    rows (a subject without arm sensors or movement recordings: its ``empty_reason``), non-finite angles,
     a step column that is not 0, 1, 2 ... within a recording, fewer than 3 steps, or files whose
     ``rate_hz`` differ (the environment has one step length).
     """
