@@ -51,7 +51,7 @@ def _error(tmp_path: Path, data: dict) -> str:
 def test_shipped_virtual_subject_loads():
     spec = load_subject(ROOT / "raw" / "virtual_01")
     assert spec.name == "virtual_01"
-    assert spec.segments == SEGMENTS
+    assert spec.segments == ("torso", "upper_arm", "forearm") == SEGMENTS[:3]
     assert spec.sample_rate_hz == 100.0
     assert spec.reference_source == "imu"
     cols = spec.csv_columns()
@@ -129,12 +129,12 @@ def test_typo_in_a_key_is_rejected(tmp_path, mutate, expected):
 
 def test_unknown_segment_is_rejected(tmp_path):
     data = _valid()
-    data["sensors"][1]["segment"] = "hand"
+    data["sensors"][1]["segment"] = "shin"
     msg = _error(tmp_path, data)
-    assert "sensors[1].segment: unknown segment 'hand'" in msg and "a2" in msg
+    assert "sensors[1].segment: unknown segment 'shin'" in msg and "a2" in msg
 
 
-@pytest.mark.parametrize("quantity, unit", [("acc", "mg"), ("gyr", "rpm"), ("mag", "T")])
+@pytest.mark.parametrize("quantity, unit", [("acc", "m/s2"), ("gyr", "rpm"), ("mag", "T")])
 def test_unknown_unit_is_rejected(tmp_path, quantity, unit):
     data = _valid()
     data["sensors"][1]["units"][quantity] = unit
@@ -146,7 +146,6 @@ def test_unknown_unit_is_rejected(tmp_path, quantity, unit):
     [
         (lambda d: d["sensors"][1].update(segment="upper_arm"), "segment upper_arm given more than once"),
         (lambda d: d["sensors"][1].update(id="a1"), "id a1 given more than once"),
-        (lambda d: d["sensors"].pop(1), "an upper_arm and a forearm sensor are required"),
         (lambda d: d["sensors"][0].update(mounting_wxyz=[1, 1, 0, 0]), "not a unit quaternion"),
         (lambda d: d["sensors"][0].update(mounting_wxyz=[1, 0, 0]), "list of 4 finite numbers"),
         (lambda d: d["sensors"][0].update(id="arm-1"), "must be letters and digits"),
@@ -170,9 +169,31 @@ def test_missing_and_malformed_files(tmp_path):
         load_subject(tmp_path)
 
 
-def test_recording_names():
-    assert parse_recording_name("shoulder_flexion_2", "f") == ("shoulder_flexion", 2)
-    assert parse_recording_name("elbow_flexion_10", "f") == ("elbow_flexion", 10)
-    for bad in ("shoulder_flexion", "wrist_flexion_1", "elbow_flexion_0", "elbow_flexion_x"):
-        with pytest.raises(ConfigError, match="is not <movement>_<take>"):
-            parse_recording_name(bad, "f")
+@pytest.mark.parametrize(
+    "stem, task, take",
+    [
+        ("shoulder_flexion_2", "shoulder_flexion", 2),
+        ("elbow_flexion_10", "elbow_flexion", 10),
+        ("shoulder_flexion", "shoulder_flexion", 1),
+        ("rest", "rest", 1),
+        ("rest_3", "rest", 3),
+        ("free_living", "free_living", 1),
+        ("free_living_2", "free_living", 2),
+        ("tap10s_1", "tap10s", 1),
+        ("wrist_flexion_1", "wrist_flexion", 1),
+    ],
+)
+def test_recording_names_are_a_task_and_a_take(stem, task, take):
+    assert parse_recording_name(stem, "f") == (task, take)
+
+
+@pytest.mark.parametrize("bad", ["Rest", "free-living", "rest__1", "1_rest", "rest_", "_rest", "rest_1a", "walk_10_m", "rest 1", ""])
+def test_names_that_are_neither_task_nor_task_take_are_rejected(bad):
+    with pytest.raises(ConfigError, match=r"f: recording name .* is not <task> or <task>_<take>: a task is lowercase words"):
+        parse_recording_name(bad, "f")
+
+
+@pytest.mark.parametrize("bad", ["rest_0", "rest_01", "elbow_flexion_0"])
+def test_take_zero_or_with_a_leading_zero_is_rejected(bad):
+    with pytest.raises(ConfigError, match="is not an integer >= 1 without leading zeros"):
+        parse_recording_name(bad, "f")

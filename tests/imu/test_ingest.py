@@ -87,16 +87,17 @@ def _data_error(d: Path, *expected: str, cfg: IngestConfig | None = None, file: 
 def test_table_follows_the_data_contract(raw):
     table, meta = ingest_subject(raw)
     expected = ["recording", "movement", "take", "t"]
-    for seg in SEGMENTS:
+    for seg in SEGMENTS[:3]:
         for q in ("acc", "gyr", "mag"):
             expected += imu_columns(seg, q)
     assert list(table.columns) == expected
     assert table["take"].dtype == np.int64 and table["t"].dtype == np.float64
     assert set(table["recording"]) == {"shoulder_flexion_1", "elbow_flexion_1"}
     assert list(table.drop_duplicates("recording")["recording"]) == ["shoulder_flexion_1", "elbow_flexion_1"]
-    assert set(meta) == {"subject", "sample_rate_hz", "sensors", "body", "reference_source"}
+    assert set(meta) == {"subject", "sample_rate_hz", "sensors", "body", "reference_source", "recording_rates_hz"}
+    assert meta["recording_rates_hz"] == {"shoulder_flexion_1": 100.0, "elbow_flexion_1": 100.0}
     assert meta["subject"] == "subj" and meta["sample_rate_hz"] == 100.0 and meta["reference_source"] == "imu"
-    assert set(meta["sensors"]) == set(SEGMENTS)
+    assert set(meta["sensors"]) == set(SEGMENTS[:3])
     assert meta["sensors"]["upper_arm"]["id"] == "imu2" and len(meta["sensors"]["upper_arm"]["mounting_wxyz"]) == 4
     for _, rec in table.groupby("recording"):
         t = rec["t"].to_numpy()
@@ -289,9 +290,9 @@ def test_the_physical_checks_accept_every_shipped_recording():
 # --- bad input: files and names -----------------------------------------------------------------
 
 
-def test_recording_with_an_unknown_movement_name(raw):
-    shutil.copy(raw / REC, raw / "wrist_flexion_1.csv")
-    with pytest.raises(ConfigError, match="wrist_flexion_1.csv: recording name 'wrist_flexion_1'"):
+def test_recording_whose_name_is_neither_task_nor_task_take(raw):
+    shutil.copy(raw / REC, raw / "Wrist-Flexion_1.csv")
+    with pytest.raises(ConfigError, match="Wrist-Flexion_1.csv: recording name 'Wrist-Flexion_1' is not <task> or <task>_<take>"):
         ingest_subject(raw)
 
 
@@ -379,7 +380,7 @@ def _streams(endrei_dir=None):
     """(name, acc m/s^2, gyr rad/s, rate) of every sensor of every shipped (and Endrei) recording."""
     table, meta = ingest_subject(ROOT / "raw" / "virtual_01")
     for rec, df in table.groupby("recording"):
-        for seg in SEGMENTS:
+        for seg in SEGMENTS[:3]:
             yield f"{rec}/{seg}", df[imu_columns(seg, "acc")].to_numpy(), df[imu_columns(seg, "gyr")].to_numpy(), 100.0
     if endrei_dir is not None:
         from pipeline.imu.endrei import read_source

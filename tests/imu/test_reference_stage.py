@@ -163,7 +163,7 @@ def test_truth_file_with_repeated_time_fails(subject, tmp_path, capsys):
     df = pd.read_csv(f)
     df.loc[10, "time"] = df.loc[9, "time"]
     df.to_csv(f, index=False)
-    _expect_failure(root, name, _params(tmp_path, source="truth"), capsys, "elbow_flexion_1.truth.csv", "'time' row 10")
+    _expect_failure(root, name, _params(tmp_path, source="truth"), capsys, "elbow_flexion_1.truth.csv", "line 12, column time: timestamps must increase strictly")
 
 
 def test_unknown_config_key_fails_naming_it(subject, tmp_path, capsys):
