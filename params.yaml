@@ -12,9 +12,9 @@ ingest:
     rest: {gyro_threshold_rad_s: 0.15, min_rest_s: 0.5, acc_tolerance_m_s2: 1.0}
     gyro_units: {max_rate_rad_s: 35.0, lowpass_hz: 2.0, min_path_deg: 10.0, ratio_limit: 7.6}
 fusion: {use_magnetometer: true, correction_rate: 25.0, gyro_noise: 0.003, bias_walk: 2.0e-05, acc_lowpass_time: 3.0,
-  acc_noise: 0.01, acc_dynamic_gain: 0.5, acc_gate: 2.0, mag_noise: 0.2, mag_norm_gate: 0.1, mag_dip_gate_deg: 5.0,
-  mag_innovation_gate_deg: 45.0, mag_reference_time: 1.0, rest_filter_time: 0.5, rest_gyro: 0.035, rest_acc: 0.3,
-  rest_rate_max: 0.1, rest_time: 0.5, rest_noise: 0.012, tilt_init_std_deg: 5.0, heading_init_std_deg: 10.0,
+  acc_noise: 0.01, mag_noise: 0.1, mag_norm_gate: 0.1, mag_dip_gate_deg: 5.0, mag_undisturbed_time: 0.0,
+  mag_innovation_gate_deg: 45.0, mag_reference_time: 1.0, rest_filter_time: 0.5, rest_gyro: 0.035, rest_acc: 0.5,
+  rest_bias_max: 0.035, rest_time: 0.5, rest_noise: 0.012, tilt_init_std_deg: 5.0, heading_init_std_deg: 10.0,
   bias_init_std: 0.02, smoother: rts}
 reference:
   rate_hz: 40.0

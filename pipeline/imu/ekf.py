@@ -7,24 +7,26 @@ first sample) and the gyro bias ``b`` (rad/s, sensor frame). Error state, filter
 ``b_true = b + δb``; it is folded into the nominal state after every correction and reset to zero.
 
 Every sample (``dt = 1/fs``) the gyro is integrated, ``q ← q ⊗ Exp((ω − b)·dt)``, and the specific
-force is rotated into the earth frame and low-passed there (time constant ``acc_lowpass_time``):
-linear acceleration averages out in that frame, gravity does not. Every ``k = fs/correction_rate``
-samples filterpy's ``KalmanFilter`` propagates the covariance over the ``k`` samples
-(``F = [[I, −Σ R·dt], [0, I]]``, ``Q = diag(σ_g²·k·dt, σ_w²·k·dt)``) and applies, with
-``update_sequential`` on the measurement vector ``[gravity_x, gravity_y, heading, rest_x..z]``:
+force is rotated into the earth frame and low-passed there (first order, time constant
+``acc_lowpass_time``; its gain is at least 1/n at the n-th sample, so that it starts as the running
+mean of the samples so far, as VQF's does: Laidig & Seel 2023): linear acceleration averages out in
+that frame, gravity does not. Every ``k = fs/correction_rate`` samples filterpy's
+``KalmanFilter`` propagates the covariance over the ``k`` samples (``F = [[I, −Σ R·dt], [0, I]]``,
+``Q = diag(σ_g²·k·dt, σ_w²·k·dt)``) and applies, with ``update_sequential`` on the measurement
+vector ``[gravity_x, gravity_y, heading, rest_x..z]``:
 
   gravity  z = horizontal part of the unit low-passed specific force (= [−δθ_y, δθ_x] of the
-           low-pass's mean error δθ + M·δb; M, the low-passed Σ R·dt, is how a bias error shows
-           in it with the low-pass's lag); its noise grows with ||a_lp| − g| (acceleration that
-           has not averaged out) and the update is skipped beyond ``acc_gate``.
+           low-pass's mean error δθ + M·δb; M = C − lowpass(C), C = Σ R·dt, is how a bias error
+           shows in it with the low-pass's lag), with a fixed noise: like VQF's fixed-gain
+           inclination correction, no gate on the force's magnitude. Through M this is also how the
+           bias is estimated during motion (VQF does the same in a separate bias filter).
   heading  z = atan2(m_e,x, m_e,y), the heading of the earth-frame field's horizontal part
            (= δθ_z − m_z/h²·(m_x·δθ_x + m_y·δθ_y): a tilt error shifts the apparent heading of a
            steep field, and H says so rather than blaming heading for it); one scalar about the
            vertical, its pull on inclination is small beside gravity's; skipped while the field's
-           norm or dip departs from that of the start (magnetic disturbance) or the innovation is
-           implausible.
-  rest     while gyro and force have been steady (near their low-passed values) and the rate slow
-           for ``rest_time``, the mean gyro reading is the bias:
+           norm or dip departs from that of the start (magnetic disturbance), until it has agreed
+           again for ``mag_undisturbed_time``, or while the innovation is implausible.
+  rest     over the samples ``detect_rest`` marks as rest, the mean gyro reading is the bias:
            z = mean(ω − b) (= δb).
 
 Noise levels are densities (per √Hz of the correction rate), so one parameter set fits any rate.
@@ -41,6 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from filterpy.kalman import KalmanFilter
+from scipy.signal import butter, lfilter, lfilter_zi
 
 GRAVITY = 9.81  # m/s²
 
@@ -59,17 +62,16 @@ class FusionConfig:
     bias_walk: float = 2.0e-5  # gyro bias random walk, rad/s/√s
     acc_lowpass_time: float = 3.0  # time constant of the earth-frame low-pass on the specific force, s
     acc_noise: float = 0.01  # noise density of the low-passed gravity direction, rad/√Hz
-    acc_dynamic_gain: float = 0.5  # extra gravity σ per unit of ||a_lp| − g| / g, rad/√Hz
-    acc_gate: float = 2.0  # skip the gravity update while ||a_lp| − g| exceeds this, m/s²
-    mag_noise: float = 0.2  # heading noise density, rad/√Hz
+    mag_noise: float = 0.1  # heading noise density, rad/√Hz
     mag_norm_gate: float = 0.1  # skip the heading update if |‖m‖ − m_ref| / m_ref exceeds this ...
     mag_dip_gate_deg: float = 5.0  # ... or if the dip departs from the reference by more, deg ...
+    mag_undisturbed_time: float = 0.0  # ... and until both have held again for this long, s ...
     mag_innovation_gate_deg: float = 45.0  # ... or if the heading innovation exceeds this, deg
     mag_reference_time: float = 1.0  # s at the start whose mean field norm and dip are the reference
     rest_filter_time: float = 0.5  # rest detection: time constant of the low-passed gyro and force, s
     rest_gyro: float = 0.035  # rest: |ω − ω_lp| below this, rad/s ...
-    rest_acc: float = 0.3  # ... and |a − a_lp| below this, m/s² ...
-    rest_rate_max: float = 0.1  # ... and |ω − b| below this, rad/s ...
+    rest_acc: float = 0.5  # ... and |a − a_lp| below this, m/s² ...
+    rest_bias_max: float = 0.035  # ... and every axis of ω_lp below this (the largest bias rest can show), rad/s ...
     rest_time: float = 0.5  # ... for at least this long, s
     rest_noise: float = 0.012  # noise density of the rest measurement of the bias, rad/s/√Hz
     tilt_init_std_deg: float = 5.0  # initial 1σ of the inclination, deg
@@ -80,12 +82,12 @@ class FusionConfig:
     def validate(self) -> list[str]:
         """Problems with the values (empty when usable)."""
         positive = (
-            "correction_rate gyro_noise bias_walk acc_lowpass_time acc_noise acc_gate mag_noise "
+            "correction_rate gyro_noise bias_walk acc_lowpass_time acc_noise mag_noise "
             "mag_norm_gate mag_dip_gate_deg mag_innovation_gate_deg mag_reference_time "
-            "rest_filter_time rest_rate_max rest_noise tilt_init_std_deg heading_init_std_deg bias_init_std"
+            "rest_filter_time rest_bias_max rest_noise tilt_init_std_deg heading_init_std_deg bias_init_std"
         ).split()
         problems = [f"{k} must be > 0, got {getattr(self, k)}" for k in positive if not getattr(self, k) > 0]
-        nonneg = "acc_dynamic_gain rest_gyro rest_acc rest_time".split()
+        nonneg = "mag_undisturbed_time rest_gyro rest_acc rest_time".split()
         problems += [f"{k} must be >= 0, got {getattr(self, k)}" for k in nonneg if not getattr(self, k) >= 0]
         if self.smoother not in SMOOTHERS:
             problems.append(f"smoother must be one of {', '.join(SMOOTHERS)}, got {self.smoother!r}")
@@ -93,6 +95,42 @@ class FusionConfig:
 
 
 SMOOTHERS = ("rts", "none")
+
+
+def butterworth(tau: float, rate_hz: float, name: str = "tau") -> tuple[np.ndarray, np.ndarray]:
+    """Second-order Butterworth low-pass ``(b, a)`` with time constant ``tau`` (s): cut-off
+    √2/(2π·tau) Hz, VQF's choice (the step response's non-oscillating part decays with ``tau``).
+    ValueError, naming the parameter ``name``, where that cut-off is not below the Nyquist rate."""
+    cutoff = math.sqrt(2.0) / (2.0 * math.pi * tau)
+    if not cutoff < rate_hz / 2:
+        raise ValueError(f"{name} must be > {math.sqrt(2.0) / (math.pi * rate_hz):.3g} s at {rate_hz:g} Hz, got {tau}")
+    return butter(2, cutoff, fs=rate_hz)
+
+
+def detect_rest(gyr: np.ndarray, acc: np.ndarray, rate_hz: float, cfg: FusionConfig) -> np.ndarray:
+    """Rest phases of one recording, [N] bool (VQF's rest detector, Laidig & Seel 2023).
+
+    ``gyr`` [N, 3] rad/s and ``acc`` [N, 3] m/s² (sensor frame) are low-passed (second-order
+    Butterworth, ``rest_filter_time``); a sample is steady while ``|ω − ω_lp| < rest_gyro``,
+    ``|a − a_lp| < rest_acc`` and every axis of ``|ω_lp|`` is below ``rest_bias_max`` (a slow
+    steady turn is not rest); it is rest once the steady run has lasted ``rest_time``.
+    """
+    gyr, acc = np.asarray(gyr, dtype=float), np.asarray(acc, dtype=float)
+    n = len(gyr)
+    if n == 0:
+        return np.zeros(0, dtype=bool)
+    b, a = butterworth(cfg.rest_filter_time, rate_hz, "rest_filter_time")
+    zi = lfilter_zi(b, a)[:, None]
+    gyr_lp = lfilter(b, a, gyr, axis=0, zi=zi * gyr[0])[0]
+    acc_lp = lfilter(b, a, acc, axis=0, zi=zi * acc[0])[0]
+    steady = (
+        (np.sum((gyr - gyr_lp) ** 2, axis=1) < cfg.rest_gyro**2)
+        & (np.sum((acc - acc_lp) ** 2, axis=1) < cfg.rest_acc**2)
+        & (np.abs(gyr_lp).max(axis=1) < cfg.rest_bias_max)
+    )
+    i = np.arange(n)
+    run = i - np.maximum.accumulate(np.where(steady, -1, i))  # steady samples in a row, this one included
+    return steady & (run >= cfg.rest_time * rate_hz)
 
 
 @dataclass
@@ -141,9 +179,10 @@ def _rotmat(w: float, x: float, y: float, z: float) -> tuple[float, ...]:
 class OrientationEKF:
     """Orientation and gyro bias of one IMU, sample by sample (see the module docstring).
 
-    ``step(gyr, acc, mag)`` takes one sample (sequences of 3 floats: rad/s, m/s², µT or None; sensor
-    frame). After it, ``quat`` is sensor → earth (w, x, y, z), ``bias`` the gyro bias (rad/s) and
-    ``std`` the 1σ orientation error about earth x, y, z (rad) at the last correction.
+    ``step(gyr, acc, mag, rest)`` takes one sample (sequences of 3 floats: rad/s, m/s², µT or None;
+    sensor frame; ``rest`` from ``detect_rest``). After it, ``quat`` is sensor → earth (w, x, y, z),
+    ``bias`` the gyro bias (rad/s) and ``std`` the 1σ orientation error about earth x, y, z (rad)
+    at the last correction.
     """
 
     def __init__(self, cfg: FusionConfig, rate_hz: float, record_knots: bool = False):
@@ -162,39 +201,35 @@ class OrientationEKF:
         self.kf.Q = np.diag([cfg.gyro_noise**2 * span] * 3 + [cfg.bias_walk**2 * span] * 3)
         self.kf.H = np.vstack([_H_GRAVITY, _H_HEADING, _H_REST])  # layout; updates pass their rows
         self._z_att = np.zeros((3, 1))  # gravity x, y and heading measurement
-        self._R_att = np.diag([1.0, 1.0, cfg.mag_noise**2 * f_corr])
+        self._R_att = np.diag([cfg.acc_noise**2 * f_corr] * 2 + [cfg.mag_noise**2 * f_corr])
         self._H_att = np.vstack([_H_GRAVITY, _H_HEADING])
         self._R_rest = np.eye(3) * cfg.rest_noise**2 * f_corr
-        self._acc_var0 = cfg.acc_noise**2 * f_corr
-        self._acc_dyn = (cfg.acc_dynamic_gain / GRAVITY) ** 2 * f_corr
+        # The force's low-pass gain per sample; the same low-pass at the correction rate gives M's lag.
         self._lp_gain = 1.0 - math.exp(-self.dt / cfg.acc_lowpass_time)
-        self._lp_keep = 1.0 - self._lp_gain
-        self._lp_keep_dt = self._lp_keep * self.dt
-        self._rest_samples = max(1, round(cfg.rest_time * rate_hz))
-        self._rest_gain = 1.0 - math.exp(-self.dt / cfg.rest_filter_time)
-        self._rest_gyro_sq = cfg.rest_gyro**2
-        self._rest_rate_max = cfg.rest_rate_max
+        self._lag_gain = 1.0 - math.exp(-span / cfg.acc_lowpass_time)
         self._use_mag = cfg.use_magnetometer
-        self._rest_acc_sq = cfg.rest_acc**2
         self._mag_ref_samples = max(1, round(cfg.mag_reference_time * rate_hz))
         self._mag_cos_gate = math.cos(math.radians(cfg.mag_innovation_gate_deg))
         self._mag_dip_gate = math.radians(cfg.mag_dip_gate_deg)
+        self._mag_settle = round(cfg.mag_undisturbed_time * f_corr)  # corrections of agreement needed
         self._z3 = np.zeros((3, 1))
 
         self.q = (1.0, 0.0, 0.0, 0.0)
         self.b = [0.0, 0.0, 0.0]
         self.var = (1.0, 1.0, 1.0)
         self.initialised = False
-        self.rest_count = 0  # consecutive still samples
-        self._gyr_lp = [0.0, 0.0, 0.0]  # low-passed raw gyro, sensor frame, rad/s
-        self._accs_lp = [0.0, 0.0, GRAVITY]  # low-passed raw specific force, sensor frame, m/s²
-        self._acc_lp = [0.0, 0.0, GRAVITY]  # low-passed specific force, earth frame, m/s²
-        self._rsum = [0.0] * 9  # Σ R over the samples since the last correction
-        self._lag = [0.0] * 9  # M: the low-passed force's orientation error is δθ + M·δb
-        self._wsum = [0.0, 0.0, 0.0, 0]  # Σ (ω − b) over still samples since then, and their count
+        self._acc_lp = (0.0, 0.0, GRAVITY)  # low-passed specific force, earth frame, m/s²
+        self._acc_n = 0  # samples low-passed so far
+        self._rs: list[tuple[float, ...]] = []  # R of each sample since the last correction
+        self._csum = np.zeros(9)  # C = Σ R·dt since the start
+        self._c_lp = np.zeros(9)  # lowpass(C), at the correction rate
+        self._corrections = 0
+        self._lag = np.zeros(9)  # M = C − lowpass(C): the low-passed force's orientation error is δθ + M·δb
+        self._wsum = [0.0, 0.0, 0.0, 0]  # Σ (ω − b) over rest samples since then, and their count
         self._n = 0  # samples since the last correction
         self._mag_stats = [0.0, 0.0, 0]  # Σ norm, Σ dip, count (reference field)
         self._mag_ref = (0.0, 0.0)  # (norm µT, dip rad)
+        self._mag_agree = self._mag_settle  # corrections in a row with an undisturbed field
         self.knots: list[Knot] | None = [] if record_knots else None
         self._samples = 0  # samples taken (for the knots' indices)
 
@@ -226,9 +261,7 @@ class OrientationEKF:
             q = (c * w - s * z, c * x - s * y, c * y + s * x, c * z + s * w)
             heading_var = math.radians(cfg.heading_init_std_deg) ** 2
         self.q = q
-        r = _rotmat(*q)
-        self._accs_lp = [float(v) for v in acc]
-        self._acc_lp = [r[3 * i] * acc[0] + r[3 * i + 1] * acc[1] + r[3 * i + 2] * acc[2] for i in range(3)]
+        self._acc_lp = (0.0, 0.0, 0.0)  # the low-pass starts at the first sample's force (gain 1)
         self.kf.P = np.diag([tilt_var, tilt_var, heading_var] + [cfg.bias_init_std**2] * 3)
         self.kf.x = np.zeros((6, 1))
         self.var = (tilt_var, tilt_var, heading_var)  # of δθ (rad²) after the last correction
@@ -237,11 +270,11 @@ class OrientationEKF:
             P = self.kf.P.copy()
             self.knots.append(Knot(-1, q, P, np.eye(6), q, (0.0, 0.0, 0.0), P))
 
-    def step(self, gyr, acc, mag=None) -> None:
-        """Advance by one sample: gyro (rad/s), specific force (m/s²), field (µT) or None."""
+    def step(self, gyr, acc, mag=None, rest: bool = False) -> None:
+        """Advance by one sample: gyro (rad/s), specific force (m/s²), field (µT) or None, and
+        whether the sample lies in a rest phase (``detect_rest``)."""
         if not self.initialised:
             self.initialise(acc, mag if self.cfg.use_magnetometer else None)
-            self._gyr_lp = [float(v) for v in gyr]
         b = self.b
         wx, wy, wz = gyr[0] - b[0], gyr[1] - b[1], gyr[2] - b[2]
 
@@ -260,42 +293,26 @@ class OrientationEKF:
             )
             self.q = (w, x, y, z)
         r = _rotmat(w, x, y, z)
-        self._rsum = [a + c for a, c in zip(self._rsum, r)]
-        keep, kdt = self._lp_keep, self._lp_keep_dt
-        self._lag = [keep * m + kdt * c for m, c in zip(self._lag, r)]
+        self._rs.append(r)
 
         # Earth-frame low-pass of the specific force.
         ax, ay, az = acc
-        lp, g = self._acc_lp, self._lp_gain
-        lp[0] += g * (r[0] * ax + r[1] * ay + r[2] * az - lp[0])
-        lp[1] += g * (r[3] * ax + r[4] * ay + r[5] * az - lp[1])
-        lp[2] += g * (r[6] * ax + r[7] * ay + r[8] * az - lp[2])
+        fx = r[0] * ax + r[1] * ay + r[2] * az
+        fy = r[3] * ax + r[4] * ay + r[5] * az
+        fz = r[6] * ax + r[7] * ay + r[8] * az
+        g = self._lp_gain
+        if self._acc_n * g < 1.0:  # the first acc_lowpass_time: the running mean
+            self._acc_n += 1
+            g = max(g, 1.0 / self._acc_n)
+        lx, ly, lz = self._acc_lp
+        self._acc_lp = (lx + g * (fx - lx), ly + g * (fy - ly), lz + g * (fz - lz))
 
-        # Rest: gyro and specific force steady (close to their low-passed values), rotation slow.
-        gl, al, h = self._gyr_lp, self._accs_lp, self._rest_gain
-        gx, gy, gz = gyr
-        gl[0] += h * (gx - gl[0])
-        gl[1] += h * (gy - gl[1])
-        gl[2] += h * (gz - gl[2])
-        al[0] += h * (ax - al[0])
-        al[1] += h * (ay - al[1])
-        al[2] += h * (az - al[2])
-        dgx, dgy, dgz = gx - gl[0], gy - gl[1], gz - gl[2]
-        dax, day, daz = ax - al[0], ay - al[1], az - al[2]
-        if (
-            dgx * dgx + dgy * dgy + dgz * dgz < self._rest_gyro_sq
-            and dax * dax + day * day + daz * daz < self._rest_acc_sq
-            and rate < self._rest_rate_max
-        ):
-            self.rest_count += 1
-            if self.rest_count >= self._rest_samples:
-                ws = self._wsum
-                ws[0] += wx
-                ws[1] += wy
-                ws[2] += wz
-                ws[3] += 1
-        else:
-            self.rest_count = 0
+        if rest:
+            ws = self._wsum
+            ws[0] += wx
+            ws[1] += wy
+            ws[2] += wz
+            ws[3] += 1
 
         self._n += 1
         self._samples += 1
@@ -305,35 +322,36 @@ class OrientationEKF:
     def _correct(self, r: tuple[float, ...], mag) -> None:
         """Covariance over the last ``k`` samples, then the gravity, heading and rest updates."""
         kf = self.kf
-        kf.F[0:3, 3:6] = np.reshape(self._rsum, (3, 3)) * -self.dt
+        rsum = np.array(self._rs).sum(axis=0) * self.dt  # Σ R·dt
+        kf.F[0:3, 3:6] = -rsum.reshape(3, 3)
         kf.predict()
-        self._rsum = [0.0] * 9
+        self._rs = []
         self._n = 0
+        # M = C − lowpass(C), the low-pass at the correction rate (C is smooth on that scale),
+        # starting as a running mean like the force's.
+        c, y = self._csum, self._c_lp
+        c += rsum
+        self._corrections += 1
+        y += max(self._lag_gain, 1.0 / self._corrections) * (c - y)
+        self._lag = c - y
         if self.knots is not None:
             q_prior, P_prior, F = self.q, kf.P.copy(), kf.F.copy()
 
         # Gravity and heading rows [0, 1, 2] of the measurement vector, in one update where both hold.
         z, R, H = self._z_att, self._R_att, self._H_att
-        lp = self._acc_lp
-        norm = math.sqrt(lp[0] * lp[0] + lp[1] * lp[1] + lp[2] * lp[2])
-        dev = abs(norm - GRAVITY)
-        gravity = dev < self.cfg.acc_gate
-        if gravity:
-            z[0, 0] = lp[0] / norm
-            z[1, 0] = lp[1] / norm
-            R[0, 0] = R[1, 1] = self._acc_var0 + self._acc_dyn * dev * dev
-            m = self._lag  # the low-passed force lags behind: its error is δθ + M·δb
-            H[0, 3], H[0, 4], H[0, 5] = -m[3], -m[4], -m[5]
-            H[1, 3], H[1, 4], H[1, 5] = m[0], m[1], m[2]
+        lx, ly, lz = self._acc_lp
+        norm = math.sqrt(lx * lx + ly * ly + lz * lz)
+        z[0, 0] = lx / norm
+        z[1, 0] = ly / norm
+        m = self._lag  # the low-passed force lags behind: its error is δθ + M·δb
+        H[0, 3], H[0, 4], H[0, 5] = -m[3], -m[4], -m[5]
+        H[1, 3], H[1, 4], H[1, 5] = m[0], m[1], m[2]
         heading = self._heading(r, mag) if mag is not None else None
         if heading is not None:
             z[2, 0] = heading
-        if gravity and heading is not None:
             kf.update_sequential(0, z, R, H)
-        elif gravity:
+        else:
             kf.update_sequential(0, z[:2], R[:2, :2], H[:2])
-        elif heading is not None:
-            kf.update_sequential(2, z[2:], R[2:, 2:], H[2:])
 
         ws = self._wsum
         if ws[3]:
@@ -366,6 +384,10 @@ class OrientationEKF:
             self._mag_ref = (stats[0] / stats[2], stats[1] / stats[2])
         ref_norm, ref_dip = self._mag_ref
         if abs(mn - ref_norm) > self.cfg.mag_norm_gate * ref_norm or abs(dip - ref_dip) > self._mag_dip_gate:
+            self._mag_agree = 0
+            return None
+        self._mag_agree += 1
+        if self._mag_agree <= self._mag_settle:  # just back from a disturbance: not yet trusted
             return None
         horizontal = math.hypot(ex, ey)
         if horizontal <= 1e-9 * mn or ey / horizontal < self._mag_cos_gate:  # cos(innovation) = ey/h
@@ -398,11 +420,9 @@ class OrientationEKF:
         # The low-passed force lives in the estimated earth frame: rotate it alike, each past sample
         # by its own error (δθ + M·δb on average).
         m = self._lag
-        lx, ly, lz = lp = self._acc_lp
         dx += m[0] * bx + m[1] * by + m[2] * bz
         dy += m[3] * bx + m[4] * by + m[5] * bz
         dz += m[6] * bx + m[7] * by + m[8] * bz
-        lp[0] = lx + dy * lz - dz * ly
-        lp[1] = ly + dz * lx - dx * lz
-        lp[2] = lz + dx * ly - dy * lx
+        lx, ly, lz = self._acc_lp
+        self._acc_lp = (lx + dy * lz - dz * ly, ly + dz * lx - dx * lz, lz + dx * ly - dy * lx)
         e[:] = 0.0

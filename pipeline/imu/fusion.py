@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.imu.ekf import FusionConfig, OrientationEKF
+from pipeline.imu.ekf import FusionConfig, OrientationEKF, detect_rest
 from pipeline.imu.smoother import smooth_recording
 
 
@@ -17,7 +17,8 @@ def fuse_recording(
     sensor frame at ``rate_hz``. Returns ``quats`` [N, 4] (w, x, y, z; sensor → earth, z up, ENU
     when the magnetometer is used), ``bias`` [N, 3] rad/s (sensor frame) and ``std`` [N, 3] rad (1σ
     orientation error about earth x, y, z, from the covariance of the latest correction).
-    A fresh filter starts at the first sample (inclination from it, heading from its field or 0).
+    A fresh filter starts at the first sample (inclination from it, heading from its field or 0);
+    its rest phases come from ``detect_rest`` over the whole recording.
     With ``cfg.smoother == "rts"`` the outputs are the fixed-interval smoother's (every sample uses
     the whole recording; ``std`` is then the smoothed 1σ); with ``"none"`` the causal filter's.
     """
@@ -32,10 +33,11 @@ def fuse_recording(
         raise ValueError(f"mag must be [N, 3] like acc, got {np.shape(mag)}")
 
     ekf = OrientationEKF(cfg, rate_hz, record_knots=cfg.smoother == "rts")
+    rest = detect_rest(gyr, acc, rate_hz, cfg).tolist()
     quats, bias, var = [], [], []
     step = ekf.step
-    for g, a, m in zip(gyr.tolist(), acc.tolist(), mags):
-        step(g, a, m)
+    for g, a, m, r in zip(gyr.tolist(), acc.tolist(), mags, rest):
+        step(g, a, m, r)
         quats.append(ekf.q)
         bias.append(tuple(ekf.b))
         var.append(ekf.var)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from pipeline.imu.ekf import GRAVITY, FusionConfig, OrientationEKF
+from pipeline.imu.ekf import GRAVITY, FusionConfig, OrientationEKF, detect_rest
 from pipeline.imu.fusion import fuse_recording, orientation_errors
 
 RATE = 100.0
@@ -61,21 +61,74 @@ def test_quaternion_convention_sensor_to_earth():
 
 def test_static_sensor_converges_to_gravity():
     """A still sensor bumped while the filter starts (first 0.3 s: 2 m/s² sideways, so it starts
-    ~11° off) converges onto gravity, and its covariance shrinks."""
+    ~11° off) converges onto gravity, and its covariance shrinks: the force's low-pass starts as
+    the running mean of the samples so far, so the bump is one short part of it."""
     truth = still(Rotation.from_euler("xy", [30, -20], degrees=True), 40.0)
     lin = np.zeros((len(truth), 3))
     lin[: int(0.3 * RATE), 1] = 2.0
     acc, gyr, _ = simulate(truth, gyr_bias=(0.005, -0.004, 0.003), lin_acc_earth=lin)
     ekf = OrientationEKF(CFG, RATE)
     incl = []
-    for g, a in zip(gyr, acc):
-        ekf.step(g, a)
+    for g, a, r in zip(gyr, acc, detect_rest(gyr, acc, RATE, CFG)):
+        ekf.step(g, a, rest=bool(r))
         incl.append(errors_deg(ekf.quat[None], truth[:1])["inclination"][0])
     assert incl[0] > 10.0
-    # The parameter set is tuned for the smoothed output on BROAD (low gyro noise, little extra
-    # gravity noise for dynamic phases): the causal filter's pull back from a bumped start is slow.
-    assert max(incl[-100:]) < 1.0 and max(incl[-100:]) < 0.5 * incl[int(20 * RATE)]
+    # The parameter set is tuned for the smoothed output on BROAD (low gyro noise): the causal
+    # filter's pull back from a bumped start takes tens of seconds.
+    assert max(incl[-100:]) < 0.6 and max(incl[-100:]) < 0.7 * incl[int(20 * RATE)]
     assert np.all(ekf.std[:2] < np.radians(1.0))
+
+
+def test_rest_detector_fires_at_rest_only():
+    """Rest is found in still phases once they have lasted rest_time; not while the sensor turns,
+    not in a slow steady turn (5 °/s: smooth, but faster than any bias), and not while it is shaken
+    in place (linear acceleration, no rotation)."""
+    t_still, t_turn = 10.0, 10.0
+    r0 = Rotation.from_euler("xy", [20, -10], degrees=True)
+    t = np.arange(int(t_turn * RATE)) / RATE
+    turn = Rotation.from_euler("zx", np.stack([0.6 * t, 0.3 * np.sin(0.5 * t)], 1)) * r0
+    slow = Rotation.from_euler("z", 0.087 * t[:, None]) * turn[-1]  # 5 °/s
+    truth = Rotation.concatenate([still(r0, t_still), turn, still(turn[-1], t_still), slow, still(slow[-1], t_still)])
+    n = int(t_still * RATE)
+    lin = np.zeros((len(truth), 3))
+    shake = slice(len(truth) - n // 2, len(truth))  # the second half of the last still phase
+    lin[shake, 0] = 3.0 * np.sin(2 * np.pi * 2.0 * np.arange(n // 2) / RATE)
+    acc, gyr, _ = simulate(truth, gyr_bias=(0.01, -0.012, 0.008), lin_acc_earth=lin)
+    rest = detect_rest(gyr, acc, RATE, CFG)
+    phases = np.cumsum([0, n, int(t_turn * RATE), n, int(t_turn * RATE), n])
+    first, turning, second, slow_turn, last = (rest[a:b] for a, b in zip(phases[:-1], phases[1:]))
+    settle = int((CFG.rest_time + 2.5) * RATE)  # rest_time of steady samples, after the low-passed gyro has settled
+    assert not first[: int(CFG.rest_time * RATE) - 1].any()  # not before rest_time has passed
+    # (a phase's last sample carries the gyro step into the next phase)
+    assert first[settle:-1].all() and second[settle:-1].all() and last[settle : n // 2].all()
+    assert not turning.any() and not slow_turn.any() and not rest[shake][int(0.1 * RATE) :].any()
+
+
+def test_bias_converges_in_motion_without_rest():
+    """With no rest phase at all (the sensor always turning, 6-D), the gyro bias is still found from
+    gravity alone: the horizontal components at once, all three as the sensor's axes tumble."""
+    bias = np.array([0.012, -0.015, 0.009])  # rad/s
+    t = np.arange(int(150 * RATE)) / RATE
+    truth = Rotation.from_euler("zxy", np.stack([0.5 * t, 0.6 * np.sin(0.23 * t), 0.6 * np.sin(0.31 * t + 1.0)], 1))
+    acc, gyr, _ = simulate(truth, gyr_bias=bias)
+    assert not detect_rest(gyr, acc, RATE, CFG).any()
+    q, b, _ = fuse_recording(acc, gyr, None, RATE, dataclasses.replace(CFG, use_magnetometer=False, smoother="none"))
+    np.testing.assert_allclose(b[-1], bias, atol=0.002)
+    assert np.abs(b[int(20 * RATE)] - bias).max() > np.abs(b[-1] - bias).max()  # it converges, not starts there
+    assert np.sqrt(np.mean(errors_deg(q[-3000:], truth[-3000:])["inclination"] ** 2)) < 1.0
+
+
+def test_gravity_is_trusted_whatever_the_force_magnitude():
+    """No gate on |a|: an accelerometer reading 25 % high (12.3 m/s² at rest, beyond any plausible
+    gravity gate) still levels a sensor that starts 8° off, as VQF's fixed-gain correction does."""
+    truth = still(Rotation.from_euler("xy", [15, 5], degrees=True), 30.0)
+    acc, gyr, _ = simulate(truth)
+    acc = 1.25 * acc
+    ekf = OrientationEKF(CFG, RATE)
+    ekf.initialise(Rotation.from_euler("x", 8, degrees=True).apply(acc[0]))  # starts 8° off
+    for g, a in zip(gyr, acc):
+        ekf.step(g, a)
+    assert errors_deg(ekf.quat[None], truth[:1])["inclination"][0] < 1.0
 
 
 def test_gyro_bias_estimated_under_constant_rotation():
@@ -92,22 +145,23 @@ def test_gyro_bias_estimated_under_constant_rotation():
     assert np.sqrt(np.mean(errors_deg(q0[-3000:], truth[-3000:])["total"] ** 2)) > 2.0
 
 
-def test_dynamic_acceleration_is_down_weighted():
+def test_dynamic_acceleration_is_averaged_out():
     """Being pushed to and fro (±4 m/s² horizontally, 1 s each way, after 5 s of rest) hardly tilts
-    the estimate (naive accelerometer tilt: 22°),
-    while a filter that trusts every accelerometer sample tilts by degrees."""
+    the estimate (naive accelerometer tilt: 22°): the earth-frame low-pass averages the push out.
+    The same filter with hardly any low-pass tilts twice as much, and by degrees where it also
+    trusts the accelerometer more."""
     truth = still(Rotation.from_euler("x", 10, degrees=True), 30.0)
     t = np.arange(len(truth)) / RATE
     lin = np.zeros((len(truth), 3))
     lin[:, 0] = np.where((t % 5 >= 2) & (t % 5 < 3), 4.0, np.where((t % 5 >= 3) & (t % 5 < 4), -4.0, 0.0)) * (t > 5)
     acc, gyr, _ = simulate(truth, lin_acc_earth=lin)
-    adaptive, _, _ = fuse_recording(acc, gyr, None, RATE, CFG)
-    trusting = dataclasses.replace(CFG, acc_lowpass_time=0.01, acc_dynamic_gain=0.0, acc_gate=100.0)
-    naive, _, _ = fuse_recording(acc, gyr, None, RATE, trusting)
-    err = errors_deg(adaptive, truth)["inclination"]
-    err_naive = errors_deg(naive, truth)["inclination"]
-    assert err.max() < 3.0
-    assert err.max() < 0.35 * err_naive.max()
+    worst = {}
+    for name, over in (("defaults", {}), ("no low-pass", {"acc_lowpass_time": 0.05}),
+                       ("no low-pass, trusting", {"acc_lowpass_time": 0.05, "acc_noise": 0.003})):  # fmt: skip
+        q, _, _ = fuse_recording(acc, gyr, None, RATE, dataclasses.replace(CFG, **over))
+        worst[name] = errors_deg(q, truth)["inclination"].max()
+    assert worst["defaults"] < 1.0, worst
+    assert worst["defaults"] < 0.5 * worst["no low-pass"] and worst["no low-pass, trusting"] > 2.0, worst
 
 
 def test_magnetometer_fixes_heading():
@@ -143,11 +197,34 @@ def test_magnetic_disturbance_is_rejected():
     assert errors_deg(q_naive, truth)["heading"][disturbed].max() > 10.0
 
 
+def test_heading_waits_for_the_field_to_settle():
+    """The tail of a disturbance can pass the gates (here: the field's norm and dip back, its
+    heading still 20° off, for 2 s). With mag_undisturbed_time 2.5 s (VQF's hold) the heading
+    updates resume only after it; without, the heading follows the tail (a field trusted strongly
+    here, so that it shows)."""
+    truth = spinning(20.0, rate=(0, 0, 0.3))
+    field = np.tile(FIELD_ENU, (len(truth), 1))
+    field[int(5 * RATE) : int(8 * RATE)] *= 1.6
+    tail = slice(int(8 * RATE), int(10 * RATE))
+    field[tail] = Rotation.from_euler("z", 20, degrees=True).apply(FIELD_ENU)
+    acc, gyr, _ = simulate(truth)
+    mag = truth.inv().apply(field)
+    worst = {}
+    for hold in (0.0, 2.5):
+        cfg = dataclasses.replace(CFG, mag_noise=0.02, mag_undisturbed_time=hold, smoother="none")
+        q, _, _ = fuse_recording(acc, gyr, mag, RATE, cfg)
+        worst[hold] = errors_deg(q, truth)["heading"][tail].max()
+    assert worst[2.5] < 1.0 and worst[0.0] > 5.0, worst
+
+
 def test_invalid_config_rejected():
     with pytest.raises(ValueError, match="gyro_noise"):
         OrientationEKF(dataclasses.replace(CFG, gyro_noise=-1.0), RATE)
     with pytest.raises(ValueError, match="sample rate"):
         OrientationEKF(CFG, 0.0)
+    acc, gyr, _ = simulate(still(Rotation.identity(), 1.0))
+    with pytest.raises(ValueError, match="rest_filter_time"):  # its cut-off beyond the Nyquist rate
+        fuse_recording(acc, gyr, None, RATE, dataclasses.replace(CFG, rest_filter_time=0.004))
 
 
 def test_broad_slice_inclination(broad_dir):
