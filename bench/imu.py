@@ -1,7 +1,7 @@
 """IMU benchmark: joint-angle accuracy of the data stages, filter accuracy/throughput, real data.
 
     python -m bench.imu [--params params.yaml] [--raw raw] [--endrei ../shared/data/endrei2025]
-                        [--broad ../shared/data/broad] [--seconds 60] [--no-fusion]
+                        [--broad ../shared/data/broad] [--seconds 60] [--no-fusion | --fusion-only]
 
 1. Every shipped subject with ``*.truth.csv`` (raw/virtual_01): ingest -> fuse -> reference run in a
    temporary directory with the parameters as they are, and the reference's RMSE (deg, at the
@@ -14,7 +14,9 @@
    without magnetometer: dominant frequency error (target <= 0.2 Hz), per-joint amplitude error
    (target <= 15 %) and whether the tremor axes are found exactly. Its truth angles include the
    tremor, so the reference RMSE is against what the arm did, tremor and all.
-2. The orientation filter's own figures, from bench/fusion.py (BROAD accuracy, throughput).
+2. The orientation filter's own figures, from bench/fusion.py: BROAD accuracy per trial, the
+   parameters as they are (fit to the six trials) and leave-trials-out (each trial with the pick of
+   a small search on the other five), beside the causal filter and VQF causal and offline; throughput.
 3. The eight recordings of Endrei et al. 2025 (../shared, skipped where absent): import -> ingest
    -> fuse -> reference, as their subject.yaml says (truth) and forced through the IMU chain.
 The machine may be shared: timings are noisy, accuracies are not.
@@ -263,7 +265,7 @@ def bench_virtual(raw: Path, params: Path) -> None:
 # --- 2. filter ---------------------------------------------------------------------------------
 
 
-def bench_fusion(params: Path, broad: Path, seconds: float) -> None:
+def bench_fusion(params: Path, broad: Path | None, seconds: float) -> None:
     try:
         from bench import fusion
         from pipeline.imu.ekf import FusionConfig
@@ -273,15 +275,12 @@ def bench_fusion(params: Path, broad: Path, seconds: float) -> None:
     from pipeline.config import load_typed
 
     cfg = load_typed(FusionConfig, "fusion", params)
+    broad = broad or fusion.BROAD_DIR
+    print("2. orientation filter")
     if broad.exists():
-        rows = fusion.broad_scores(cfg, broad, compare_causal=True)
-        mean = {k: float(np.mean([r[k] for r in rows])) for k in rows[0] if k != "trial"}
-        print(f"2. BROAD ({len(rows)} trials), mean RMSE, smoother {cfg.smoother}: 6-D inclination {mean['incl_6d']:.2f}° "
-              f"(target <= 0.55), 9-D total {mean['total_9d']:.2f}° (target <= 1.25)")  # fmt: skip
-        if "causal_incl_6d" in mean:
-            print(f"   causal filter: 6-D inclination {mean['causal_incl_6d']:.2f}°, 9-D total {mean['causal_total_9d']:.2f}°")
+        fusion.print_broad_report(cfg, fusion.Broad(broad))
     else:
-        print(f"2. {broad} not found: BROAD accuracy skipped")
+        print(f"   {broad} not found: BROAD accuracy skipped")
     for mag in (False, True):
         tp = fusion.throughput(cfg, seconds, magnetometer=mag)
         print(f"   throughput {'9-D' if mag else '6-D'}: {tp['cpu_per_s']:,.0f} samples/s per sensor (CPU time; target >= 10,000)")
@@ -315,15 +314,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--params", type=Path, default=PARAMS_FILE)
     p.add_argument("--raw", type=Path, default=ROOT / "raw")
     p.add_argument("--endrei", type=Path, default=SHARED / "data" / "endrei2025")
-    p.add_argument("--broad", type=Path, default=SHARED / "data" / "broad")
+    p.add_argument("--broad", type=Path, default=None, help="BROAD folder (default: bench/fusion.py's)")
     p.add_argument("--seconds", type=float, default=60.0, help="length of the throughput recording, s")
-    p.add_argument("--no-fusion", action="store_true", help="skip part 2 (BROAD, throughput)")
+    parts = p.add_mutually_exclusive_group()
+    parts.add_argument("--no-fusion", action="store_true", help="skip part 2 (BROAD, throughput)")
+    parts.add_argument("--fusion-only", action="store_true", help="run part 2 alone")
     args = p.parse_args(argv)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    bench_virtual(args.raw, args.params)
+    if not args.fusion_only:
+        bench_virtual(args.raw, args.params)
     if not args.no_fusion:
         bench_fusion(args.params, args.broad, args.seconds)
-    bench_endrei(args.endrei, args.params)
+    if not args.fusion_only:
+        bench_endrei(args.endrei, args.params)
     return 0
 
 
