@@ -1,5 +1,7 @@
-# Orientation EKF (pipeline/imu/ekf.py, FusionConfig): ONE parameter set for every sensor and rate,
-# tuned on BROAD (bench/fusion.py) for the smoothed output (smoother: rts). Noise levels are densities; angles in rad unless named _deg.
+# Orientation EKF (pipeline/imu/ekf.py, FusionConfig): ONE parameter set for every sensor and rate.
+# gyro_noise, bias_walk and mag_noise are the pick on BROAD of bench/fusion.py's search (judged there
+# leave-one-trial-out) for the smoothed output (smoother: rts); acc_lowpass_time and the rest
+# thresholds are VQF's (Laidig & Seel 2023) but rest_time. Noise levels are densities; angles in rad unless named _deg.
 use_magnetometer: true        # heading from the magnetometer where one is recorded
 correction_rate: 25.0         # Kalman predict/update rate, Hz (gyro integrated every sample)
 gyro_noise: 0.003             # gyro white noise density, rad/s/√Hz
