@@ -1,6 +1,6 @@
 # Generated from conf/ by `python -m pipeline.config`; DVC rewrites it on `dvc exp run`.
 data:
-  subjects: [virtual_01, virtual_02]
+  subjects: [virtual_01, virtual_02, virtual_03]
 ingest:
   target_rate_hz: null
   antialias: true

@@ -3,8 +3,13 @@ figure), and where it was evaluated, the controller trained on it against the ge
 
 ``tremor_section(paths, out_dir, evaluations)`` reads the tremor stage's documents
 (``processed/tremor/<subject>.json``, docs/tremor.md) and returns the section's markdown and the
-figures it wrote (``<out_dir>/tremor_<subject>.png``: PSD per joint on a log scale, the tremor band
-shaded, the dominant frequency marked). Image links are relative to ``out_dir``, where the
+figures it wrote. A joint-path document (``tremor/1``) gives a table per joint and
+``<out_dir>/tremor_<subject>.png`` (PSD per joint on a log scale, the tremor band shaded, the
+dominant frequency marked); a wrist-path document (``tremor-wrist/1``, on its own or under a
+joint document's ``wrist`` key) a table per recording and for the subject (frequency, amplitude in
+deg/s and deg, harmonic, modulation, windows with tremor and at rest, the share of the at-rest
+windows with tremor) and ``<out_dir>/tremor_<subject>_wrist.png`` (the summed-axis gyro PSD of
+the windows described and of all windows). Image links are relative to ``out_dir``, where the
 report's markdown is written. ``evaluations`` (case → ``evaluation/<case>/summary.json``) add,
 per subject, every case evaluated on its tremor with both ``td7`` and ``td7_generic``: IQM [95 %
 CI] over seeds × paired episodes and the probability that the patient-trained controller does
@@ -18,6 +23,8 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 import numpy as np
+
+from pipeline.tremor.wrist import SCHEMA as WRIST_SCHEMA
 
 
 def _fmt(v: float | None, digits: int = 2) -> str:
@@ -43,32 +50,103 @@ def subject_table(doc: dict) -> list[str]:
 
 def spectrum_figure(doc: dict, path: Path) -> Path:
     """The subject's PSD per joint (deg²/Hz, log scale) with the band and the found peaks; PNG at ``path``."""
+    f = np.asarray(doc["spectrum"]["frequency_hz"])
+
+    def draw(ax) -> None:
+        for joint, psd in doc["spectrum"]["psd_deg2_per_hz"].items():
+            e = doc["joints"][joint]
+            style = "-" if e["tremor"] else ":"
+            ax.semilogy(f, np.maximum(np.asarray(psd), 1e-12), style, lw=1.4 if e["tremor"] else 1.0,
+                        label=joint + (" (tremor)" if e["tremor"] else ""))  # fmt: skip
+        _band_and_peak(ax, doc["band_hz"], doc.get("dominant_hz"))
+        ax.set_xlabel("frequency, Hz")
+        ax.set_ylabel("joint angle PSD, deg²/Hz")
+        ax.set_title(f"{doc['subject']}: joint-angle spectrum (mean over {len(doc['recordings'])} recordings)", fontsize=10)
+        ax.legend(fontsize=7, ncol=2, loc="upper right")
+
+    return _plot(path, draw)
+
+
+def _wrist_row(label: str, e: dict) -> str:
+    a, d = e["amplitude_deg_s"], e["amplitude_deg"]
+    harmonic = f"{_fmt(e['harmonic_hz'])} ({_fmt(e['harmonic_ratio_rate'])})" if e.get("harmonic_hz") is not None else "–"
+    modulation = f"{_fmt(e['modulation_depth'])}" + (f" at {_fmt(e['modulation_hz'])} Hz" if e.get("modulation_hz") is not None else "")
+    share = "–" if e.get("rest_tremor_share") is None else f"{100 * e['rest_tremor_share']:.0f} %"
+    status = "tremor" if e["tremor"] else e["status"]
+    return (f"| {label} | {status} | {e['windows_tremor']} / {e['windows_at_rest']} / {e['windows_total']} | "
+            f"{_fmt(e['frequency_hz'])} | {_fmt(a['mean'], 1)} ({_fmt(a['p10'], 1)}–{_fmt(a['p90'], 1)}) | "
+            f"{_fmt(d['mean'])} ({_fmt(d['p10'])}–{_fmt(d['p90'])}) | {harmonic} | {modulation} | {share} |")
+
+
+def wrist_table(doc: dict) -> list[str]:
+    """Markdown rows: one per recording of a wrist-path document, then the subject's."""
+    lines = [
+        "| recording (task) | tremor | windows tremor / at rest / all | frequency Hz | amplitude deg/s (p10–p90) "
+        "| amplitude ° (p10–p90) | harmonic Hz (rate ratio) | modulation depth | at-rest windows with tremor |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in doc["recordings"]:
+        lines.append(_wrist_row(r["recording"] if r["task"] in ("", r["recording"]) else f"{r['recording']} ({r['task']})", r))
+    lines.append(_wrist_row("**all**", doc))
+    return lines
+
+
+def _plot(path: Path, draw) -> Path:
+    """Run ``draw(ax)`` on a new 7 × 3.6 in figure and save it as a PNG at ``path``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    f = np.asarray(doc["spectrum"]["frequency_hz"])
     fig, ax = plt.subplots(figsize=(7.0, 3.6))
-    lo, hi = doc["band_hz"]
-    ax.axvspan(lo, hi, color="0.92", zorder=0, label=f"tremor band {lo:g}–{hi:g} Hz")
-    for joint, psd in doc["spectrum"]["psd_deg2_per_hz"].items():
-        e = doc["joints"][joint]
-        style = "-" if e["tremor"] else ":"
-        ax.semilogy(f, np.maximum(np.asarray(psd), 1e-12), style, lw=1.4 if e["tremor"] else 1.0,
-                    label=joint + (" (tremor)" if e["tremor"] else ""))  # fmt: skip
-    if doc.get("dominant_hz"):
-        ax.axvline(doc["dominant_hz"], color="k", lw=0.8, ls="--")
-        ax.text(doc["dominant_hz"], ax.get_ylim()[1], f" {doc['dominant_hz']:.2f} Hz", va="top", fontsize=8)
-    ax.set_xlabel("frequency, Hz")
-    ax.set_ylabel("joint angle PSD, deg²/Hz")
-    ax.set_title(f"{doc['subject']}: joint-angle spectrum (mean over {len(doc['recordings'])} recordings)", fontsize=10)
-    ax.legend(fontsize=7, ncol=2, loc="upper right")
+    draw(ax)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def _band_and_peak(ax, band_hz: list[float], peak_hz: float | None) -> None:
+    lo, hi = band_hz
+    ax.axvspan(lo, hi, color="0.92", zorder=0, label=f"tremor band {lo:g}–{hi:g} Hz")
+    if peak_hz:
+        ax.axvline(peak_hz, color="k", lw=0.8, ls="--")
+        ax.text(peak_hz, ax.get_ylim()[1], f" {peak_hz:.2f} Hz", va="top", fontsize=8)
+
+
+def wrist_spectrum_figure(doc: dict, path: Path) -> Path:
+    """A wrist-path document's summed-axis gyro PSD ((deg/s)²/Hz, log scale) of the windows its
+    figures describe and of all windows, the band and the dominant frequency; PNG at ``path``."""
+    f = np.asarray(doc["spectrum"]["frequency_hz"])
+    sensor = (doc.get("sensor") or {}).get("segment", "wrist")
+    labels = {"tremor": "windows with tremor", "at_rest": "windows at rest", "all": "all windows"}
+
+    def draw(ax) -> None:
+        for key, psd in doc["spectrum"]["psd_deg2_s2_per_hz"].items():
+            ax.semilogy(f, np.maximum(np.asarray(psd), 1e-12), "-" if key != "all" else ":",
+                        lw=1.4 if key != "all" else 1.0, label=labels.get(key, key))  # fmt: skip
+        _band_and_peak(ax, doc["band_hz"], doc["frequency_hz"] if doc["tremor"] else None)
+        ax.set_xlabel("frequency, Hz")
+        ax.set_ylabel("gyro PSD, summed over axes, (deg/s)²/Hz")
+        ax.set_title(f"{doc['subject']}: {sensor} sensor's angular-rate spectrum ({doc['windows_total']} windows of "
+                     f"{doc['window_s']:g} s, {len(doc['recordings'])} recordings)", fontsize=10)
+        ax.legend(fontsize=7, loc="upper right")
+
+    return _plot(path, draw)
+
+
+def wrist_lines(doc: dict, out_dir: Path, heading: str) -> tuple[list[str], Path]:
+    """The markdown of a wrist-path document under ``heading`` and its figure."""
+    sensor = (doc.get("sensor") or {}).get("segment", "wrist")
+    head = (f"tremor at {doc['frequency_hz']:.2f} Hz, {doc['amplitude_deg_s']['mean']:.1f} deg/s "
+            f"({doc['amplitude_deg']['mean']:.2f}°) at the {sensor}" if doc["tremor"] else "no tremor found")
+    fig = wrist_spectrum_figure(doc, out_dir / f"tremor_{doc['subject']}_wrist.png")
+    lines = [f"{heading}: {head}", "",
+             f"From the {sensor} sensor's angular rate, per {doc['window_s']:g} s window (docs/tremor.md); "
+             "amplitudes are the fundamental's envelope (mean and 10th–90th percentile over the windows with tremor).", "",
+             *wrist_table(doc), "", f"![{doc['subject']} {sensor} tremor spectrum]({fig.name})", ""]  # fmt: skip
+    return lines, fig
 
 
 def _ci(d: Mapping[str, Any] | None, digits: int = 1) -> str:
@@ -140,16 +218,28 @@ def tremor_section(paths: Iterable[str | Path], out_dir: str | Path,
     if not docs:
         return "", []
     lines = ["## The patients' tremor", "",
-             "Identified from each subject's full-rate joint angles by the tremor stage (docs/tremor.md).", ""]  # fmt: skip
+             "Identified by the tremor stage (docs/tremor.md): per joint from the full-rate joint angles where the "
+             "subject has upper-arm and forearm sensors, from the wrist (or hand) sensor's angular rate where it has one.", ""]  # fmt: skip
     figures = []
     for doc in docs:
-        found = ", ".join(f"{a} {doc['joints'][a]['amplitude_deg']:.2f}°" for a in doc["axes"])
-        head = f"tremor at {doc['dominant_hz']:.2f} Hz on {found}" if doc["axes"] else "no tremor found"
-        lines += [f"### {doc['subject']}: {head}", "", *subject_table(doc), ""]
-        fig = spectrum_figure(doc, out_dir / f"tremor_{doc['subject']}.png")
-        figures.append(fig)
-        lines += [f"![{doc['subject']} tremor spectrum]({fig.name})", ""]
-        compared = on_patient(evaluations or {}, doc["subject"]) if doc["axes"] else {}
+        if doc.get("schema") == WRIST_SCHEMA:
+            text, fig = wrist_lines(doc, out_dir, f"### {doc['subject']}")
+            lines += text
+            figures.append(fig)
+            tremor = doc["tremor"]
+        else:
+            found = ", ".join(f"{a} {doc['joints'][a]['amplitude_deg']:.2f}°" for a in doc["axes"])
+            head = f"tremor at {doc['dominant_hz']:.2f} Hz on {found}" if doc["axes"] else "no tremor found"
+            lines += [f"### {doc['subject']}: {head}", "", *subject_table(doc), ""]
+            fig = spectrum_figure(doc, out_dir / f"tremor_{doc['subject']}.png")
+            figures.append(fig)
+            lines += [f"![{doc['subject']} tremor spectrum]({fig.name})", ""]
+            if doc.get("wrist"):
+                text, fig = wrist_lines(doc["wrist"], out_dir, f"#### {doc['subject']}, {doc['wrist']['sensor'].get('segment', 'wrist')} sensor")
+                lines += text
+                figures.append(fig)
+            tremor = bool(doc["axes"])
+        compared = on_patient(evaluations or {}, doc["subject"]) if tremor else {}
         if compared:
             lines += [f"#### {doc['subject']}: the controller trained on its tremor against one trained on the "
                       "generic ranges, both on its tremor", "", *comparison_table(doc["subject"], compared)]

@@ -28,7 +28,8 @@ windows only), on the gyro in deg/s:
 
 Per recording and per subject (``wrist_document``): frequency and harmonic of the mean spectrum
 of the tremor windows, the envelope's distribution over them (deg/s and deg), its modulation
-depth and frequency, and the share of the at-rest windows with tremor. Without a tremor window
+depth and frequency, the share of the at-rest windows with tremor, and (per subject) the mean
+summed spectrum of those windows and of all windows. Without a tremor window
 the same figures describe the largest 3–13 Hz component of the at-rest windows (all windows where
 none is at rest), and ``status`` says why it is not tremor. Schema: docs/tremor.md.
 """
@@ -341,6 +342,23 @@ def summarise(analyses: list[_Analysis], cfg) -> dict:
     }
 
 
+def subject_spectrum(analyses: list[_Analysis], cfg, described: str) -> dict:
+    """The mean summed-axis gyro PSD ((deg/s)²/Hz, 0 to ``spectrum_max_hz``) of the windows the
+    figures describe (``described``: tremor, at_rest or all) and of all windows."""
+    grid = analyses[0].f
+    keep = grid <= cfg.spectrum_max_hz
+    rows = [(a, k, w) for a in analyses for k, w in enumerate(a.windows)]
+    pick = {"tremor": lambda w: w.tremor, "at_rest": lambda w: w.at_rest, "all": lambda w: True}
+
+    def mean_psd(windows) -> list[float]:
+        psd = np.mean([np.interp(grid, a.f, a.psd[k]) for a, k, _ in windows], axis=0)
+        return [float(f"{v:.4g}") for v in psd[keep]]
+
+    return {"frequency_hz": [round(float(v), 4) for v in grid[keep]],
+            "psd_deg2_s2_per_hz": {described: mean_psd([r for r in rows if pick[described](r[2])]),
+                                   **({} if described == "all" else {"all": mean_psd(rows)})}}  # fmt: skip
+
+
 def wrist_document(subject: str, recordings: list[WristRecording], cfg, sensor: dict | None = None) -> dict:
     """The subject's wrist tremor (schema ``tremor-wrist/1``, docs/tremor.md); ``cfg`` a
     ``TremorIdentificationConfig``, ``sensor`` what subject.yaml says of the sensor (id, segment).
@@ -362,7 +380,8 @@ def wrist_document(subject: str, recordings: list[WristRecording], cfg, sensor: 
         "band_hz": list(cfg.band_hz),
         "window_s": cfg.wrist.window_s,
         "gravity_cue": all(r.acc_m_s2 is not None for r in recordings),
-        **summarise(analyses, cfg),
+        **(summary := summarise(analyses, cfg)),
+        "spectrum": subject_spectrum(analyses, cfg, summary["from_windows"]),
         "recordings": per_rec,
         "config": asdict(cfg),
     }

@@ -6,16 +6,17 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
-import pandas as pd
 import pytest
 import yaml
 
 from pipeline.config import ROOT
 from pipeline.errors import DataError
 from pipeline.imu import virtual_wrist as vw
+from pipeline.imu.ingest import ingest_subject
 from pipeline.tremor.identify import TremorIdentificationConfig
+from pipeline.tremor.sensors import wrist_recordings
 from pipeline.tremor.wrist import WristRecording, analyse_recording, wrist_document
-from tests.conftest import shared_path
+from tests.imu.test_import import _tremorwear_subject
 
 RATE = 100.0
 CFG = TremorIdentificationConfig()
@@ -152,17 +153,9 @@ def test_config_problems():
 
 
 def read_shipped() -> list[WristRecording]:
-    """raw/virtual_03 read with pandas (one sensor: acc in g, gyro in deg/s, as subject.yaml says)."""
-    spec = yaml.safe_load((SHIPPED / "subject.yaml").read_text())
-    (sensor,) = spec["sensors"]
-    assert sensor["segment"] == "wrist" and "mag" not in sensor["units"] and sensor["units"] == {"acc": "g", "gyr": "deg/s"}
-    out = []
-    for path in sorted(SHIPPED.glob("*.csv")):
-        df = pd.read_csv(path)
-        gyr = np.deg2rad(df[[f"imu1_gyr_{a}" for a in "xyz"]].to_numpy())
-        acc = df[[f"imu1_acc_{a}" for a in "xyz"]].to_numpy() * 9.80665
-        out.append(WristRecording(path.stem, df["time"].to_numpy(), gyr, acc, float(spec["sample_rate_hz"]), source=path))
-    return out
+    """raw/virtual_03 as the tremor stage reads it: ingest, then the wrist sensor's series."""
+    table, meta = ingest_subject(SHIPPED)
+    return wrist_recordings(table, meta, "wrist", {}, SHIPPED)
 
 
 def test_committed_wrist_subject_is_the_generator_output_for_seed_3(tmp_path):
@@ -198,11 +191,9 @@ def test_virtual_wrist_windows_match_the_truth_with_and_without_the_gravity_cue(
             assert [w["tremor"] for w in r["windows"]] == tw["tremor"], r["recording"]
 
 
-def test_healthy_tremorwear_recording_has_no_tremor():
-    path = shared_path("data", "wrist", "tremorwear", "H1_resting.txt")
-    with path.open() as f:
-        rate = float(f.readline())
-    d = np.loadtxt(path, skiprows=1)
-    doc = wrist_document("H1", [WristRecording("H1", np.arange(len(d)) / rate, d[:, 4:7], d[:, 1:4], rate, source=path)], CFG)
+def test_healthy_tremorwear_recording_has_no_tremor(tmp_path):
+    d = _tremorwear_subject(tmp_path / "H1", ["H1_resting.txt"])
+    table, meta = ingest_subject(d)
+    doc = wrist_document("H1", wrist_recordings(table, meta, "wrist", {}, d), CFG)
     assert not doc["tremor"] and doc["status"].startswith("no tremor found")
     assert doc["windows_at_rest"] == doc["windows_total"] == 5
