@@ -147,14 +147,19 @@ sim:
     test_source: ''
     patient: ''
     patient_dir: processed/tremor
+    patient_axes: ''
     patient_train:
       frequency_hz: 0.25
       amplitude: [0.8, 1.25]
       harmonic_db: 3.0
+      modulation_depth: 0.1
+      modulation_hz: 0.05
     patient_test:
       frequency_hz: 0.5
       amplitude: [0.6, 1.5]
       harmonic_db: 6.0
+      modulation_depth: 0.2
+      modulation_hz: 0.1
   randomisation:
     train:
       anatomy_scale: [0.9, 1.1]
@@ -165,6 +170,8 @@ sim:
       amplitude: [0.1, 1.0]
       a1_db: [-5.0, 0.0]
       a2_db: [-20.0, -10.0]
+      modulation_depth: [0.0, 0.0]
+      modulation_hz: [0.0, 0.0]
     test:
       anatomy_scale: [0.875, 1.125]
       precision: [0.96, 1.04]
@@ -174,6 +181,8 @@ sim:
       amplitude: [0.05, 1.05]
       a1_db: [-5.0, 0.0]
       a2_db: [-20.0, -10.0]
+      modulation_depth: [0.0, 0.0]
+      modulation_hz: [0.0, 0.0]
 agent: {zs_dim: 32, encoder_hidden: 32, critic_hidden: 32, actor_hidden: 32, lr: 0.001, weight_decay: 0.0,
   discount: 0.5, target_update_interval: 250, policy_update_interval: 2, updates_per_transition: 0.25,
   lap_alpha: 0.4, lap_min_priority: 1.0, buffer_size: 1000000, batch_size: 128, per_group_replay: false,

@@ -44,13 +44,17 @@ tremor:
   noise_std: 0.1  # white noise std relative to the RMS of the two harmonics
   # generic: episodes drawn from the randomisation ranges below; patient: around the tremor the
   # tremor stage identified for `patient` (processed/tremor/<patient>.json, docs/tremor.md), each
-  # axis's peak the patient's torque times `amplitude`; the case `auto` is the patient's tremor axes
+  # axis's torque the patient's times `amplitude` (joint path: the identified peak torque; wrist
+  # path: the fundamental's torque that gives the recorded wrist rate, docs/model.md §4.2); the case
+  # `auto` is the patient's tremor axes
   source: generic
   test_source: ""  # the evaluation's (test ranges') source; empty: source
   patient: ""  # the subject whose tremor the patient source uses (experiment=patient: virtual_02)
   patient_dir: processed/tremor
-  patient_train: {frequency_hz: 0.25, amplitude: [0.8, 1.25], harmonic_db: 3.0}  # Hz, factor, dB
-  patient_test: {frequency_hz: 0.5, amplitude: [0.6, 1.5], harmonic_db: 6.0}
+  patient_axes: ""  # a wrist-only patient's tremor axes for case auto, e.g. EFE-FPS; empty: sim.env.tremor_axes
+  # Hz, factor, dB; the amplitude modulation's depth and Hz (where the patient's tremor is modulated)
+  patient_train: {frequency_hz: 0.25, amplitude: [0.8, 1.25], harmonic_db: 3.0, modulation_depth: 0.1, modulation_hz: 0.05}
+  patient_test: {frequency_hz: 0.5, amplitude: [0.6, 1.5], harmonic_db: 6.0, modulation_depth: 0.2, modulation_hz: 0.1}
 
 # Per-episode [low, high] ranges (docs/model.md §4); shift is |shift| per axis (m), random sign.
 randomisation:
@@ -63,6 +67,8 @@ randomisation:
     amplitude: [0.1, 1.0]
     a1_db: [-5.0, 0.0]
     a2_db: [-20.0, -10.0]
+    modulation_depth: [0.0, 0.0]  # the tremor's amplitude modulation depth (0: none; a wrist patient's)
+    modulation_hz: [0.0, 0.0]  # ... and its frequency, Hz
   test:
     anatomy_scale: [0.875, 1.125]
     precision: [0.96, 1.04]
@@ -72,3 +78,5 @@ randomisation:
     amplitude: [0.05, 1.05]
     a1_db: [-5.0, 0.0]
     a2_db: [-20.0, -10.0]
+    modulation_depth: [0.0, 0.0]
+    modulation_hz: [0.0, 0.0]

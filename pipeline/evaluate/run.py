@@ -232,7 +232,7 @@ def evaluate_case(
         sim = sim_parts(params.get("sim", {}) or {})
     except ValueError as exc:
         raise ConfigError(source, f"sim: {exc}") from None
-    axes = resolved_axes(case, sim.physics.tremor, source)
+    axes = resolved_axes(case, sim.physics.tremor, source, sim.env.tremor_axes)
     models_dir = root / "models" if models_dir is None else models_dir
     seeds = training_seeds(params, source)
     for name in cfg.controllers:
@@ -287,14 +287,15 @@ def evaluate_case(
                       tremor=tremor_source(sim.physics.tremor, cfg.ranges))
 
 
-def resolved_axes(case: str, tremor: Any, source: str | Path = "params.yaml") -> str:
+def resolved_axes(case: str, tremor: Any, source: str | Path = "params.yaml", default_axes: str = "") -> str:
     """The tremor axes (joined by '-') that ``case`` stands for: itself, or for ``auto`` the
-    patient's identified axes (``sim.tremor``, read once here); ConfigError naming ``source`` for
-    an unknown axis or an ``auto`` without a patient's tremor."""
+    patient's identified axes (``sim.tremor``, read once here; a wrist patient's ``patient_axes``,
+    else ``default_axes``, ``sim.env.tremor_axes``); ConfigError naming ``source`` for an unknown
+    axis or an ``auto`` without a patient's tremor."""
     from pipeline.sim.tremor import AUTO_CASE, axis_mask, load_patient_tremor, resolve_case
 
     try:
-        axes = resolve_case(case, load_patient_tremor(tremor) if case == AUTO_CASE else None)
+        axes = resolve_case(case, load_patient_tremor(tremor) if case == AUTO_CASE else None, default_axes)
         axis_mask(axes)
     except ValueError as exc:
         raise ConfigError(source, f"case {case!r}: {exc}") from None

@@ -33,6 +33,8 @@ class RandomisationRanges:
     amplitude: list[float] = _pair(0.1, 1.0)  # × the axis's maximum tremor torque
     a1_db: list[float] = _pair(-5.0, 0.0)  # level of the first harmonic, dB
     a2_db: list[float] = _pair(-20.0, -10.0)  # level of the second harmonic, dB
+    modulation_depth: list[float] = _pair(0.0, 0.0)  # depth d of the tremor's amplitude modulation (0: none)
+    modulation_hz: list[float] = _pair(0.0, 0.0)  # Hz, its frequency
 
     def __post_init__(self) -> None:
         for name in self.__dataclass_fields__:
@@ -60,13 +62,21 @@ class RandomisationConfig:
     test: RandomisationRanges = field(default_factory=_test_ranges)
 
 
+#: The deepest amplitude modulation drawn around a patient's (the envelope's trough stays above 0.1 of its mean).
+MAX_MODULATION_DEPTH = 0.9
+
+
 def patient_ranges(base: RandomisationRanges, patient: PatientTremor, spread: PatientSpread) -> RandomisationRanges:
     """``base`` with the tremor's ranges around the patient's: f1 = dominant ± spread, f2 = harmonic
     ± twice that, the harmonic's level (relative to the fundamental at 0 dB) the identified ratio ±
     ``harmonic_db``, amplitude the spread's factor (on the patient's torque, see
-    ``PatientTremor.axis_scale``). Anatomy and actuator ranges stay ``base``'s."""
+    ``PatientTremor.axis_scale``), and where the patient's tremor is modulated, its depth ±
+    ``modulation_depth`` (within [0, 0.9]) and frequency ± ``modulation_hz``. Anatomy and actuator
+    ranges stay ``base``'s."""
     w = spread.frequency_hz
     level = 20 * np.log10(max(patient.harmonic_ratio, 1e-3))
+    depth, rate = patient.modulation_depth, patient.modulation_hz
+    modulated = depth > 0 and rate > 0
     return RandomisationRanges(
         anatomy_scale=list(base.anatomy_scale),
         precision=list(base.precision),
@@ -76,6 +86,9 @@ def patient_ranges(base: RandomisationRanges, patient: PatientTremor, spread: Pa
         amplitude=list(spread.amplitude),
         a1_db=[0.0, 0.0],
         a2_db=[level - spread.harmonic_db, level + spread.harmonic_db],
+        modulation_depth=[max(0.0, depth - spread.modulation_depth), min(MAX_MODULATION_DEPTH, depth + spread.modulation_depth)]
+        if modulated else [0.0, 0.0],
+        modulation_hz=[max(0.01, rate - spread.modulation_hz), rate + spread.modulation_hz] if modulated else [0.0, 0.0],
     )
 
 
@@ -97,7 +110,9 @@ def sample_episode_params(
     n_cables: int,
     nominal: tuple[np.ndarray, np.ndarray, np.ndarray] = (I_NOMINAL, D_NOMINAL, K_NOMINAL),
 ) -> EpisodeParams:
-    """Draw one episode: anatomy, actuator precision and shifts, tremor frequencies/levels/phases."""
+    """Draw one episode: anatomy, actuator precision and shifts, tremor frequencies/levels/phases,
+    then, only where the ranges modulate the tremor (``modulation_depth`` above 0), the modulation's
+    depth, frequency and phase (so that unmodulated ranges draw exactly what they always did)."""
     scale = symmetric_scale(rng, ranges.anatomy_scale, 3)
     inertia, damping, stiffness = (m * s for m, s in zip(nominal, scale))
     precision = rng.uniform(*ranges.precision, size=n_cables)
@@ -111,6 +126,10 @@ def sample_episode_params(
         phase1=rng.uniform(0.0, 2 * np.pi, size=N_JOINTS),
         phase2=rng.uniform(0.0, 2 * np.pi, size=N_JOINTS),
     )
+    if ranges.modulation_depth[1] > 0:
+        tremor.modulation_depth = float(rng.uniform(*ranges.modulation_depth))
+        tremor.modulation_hz = float(rng.uniform(*ranges.modulation_hz))
+        tremor.modulation_phase = float(rng.uniform(0.0, 2 * np.pi))
     return EpisodeParams(inertia, damping, stiffness, precision, shifts, tremor)
 
 

@@ -86,6 +86,7 @@ from pipeline.sim.randomisation import patient_ranges, sample_episode_params
 from pipeline.sim.references import Reference, load_references
 from pipeline.sim.reward import TERMS, EnvReward
 from pipeline.sim.tremor import TremorGenerator, axis_mask, load_patient_tremor, resolve_case
+from pipeline.sim.wrist_rate import place_wrist_tremor
 
 
 class _Step(NamedTuple):
@@ -125,11 +126,14 @@ class TremorExoVectorEnv(VectorEnv):
         self.dt, self.seed_value = float(phys.dt), int(seed)
         self.patient = load_patient_tremor(phys.tremor)  # None unless sim.tremor uses a patient's tremor
         on_patient = self.patient is not None and phys.tremor.source_for(ranges) == "patient"
+        self.case = resolve_case(case or cfg.tremor_axes, self.patient, cfg.tremor_axes)
+        self.tremor_mask = axis_mask(self.case)
+        if on_patient and self.patient.wrist is not None:  # a wrist patient: its torque placed on the case's axes
+            self.patient = place_wrist_tremor(self.patient, self.tremor_mask, phys.anatomy.matrices(),
+                                              np.concatenate([r.q_ref for r in self.references]), self.dt)
         self.ranges = getattr(phys.randomisation, ranges)
         if on_patient:
             self.ranges = patient_ranges(self.ranges, self.patient, getattr(phys.tremor, f"patient_{ranges}"))
-        self.case = resolve_case(case or cfg.tremor_axes, self.patient)
-        self.tremor_mask = axis_mask(self.case)
         self.assignment = assignment or cfg.assignment
         if self.assignment not in ASSIGNMENTS:
             raise ValueError(f"assignment must be one of {ASSIGNMENTS}, got {self.assignment!r}")
@@ -141,9 +145,10 @@ class TremorExoVectorEnv(VectorEnv):
         self.exo = CableExo(phys.exo, hand_length=phys.body.hand_length)
         self.f_max, self.n_cables = self.exo.f_max, self.exo.n_cables
         self.nominal_anatomy = phys.anatomy.matrices()
-        self.tremor = TremorGenerator(phys.tremor, self.patient.axis_scale(np.asarray(phys.tremor.max_torque)) if on_patient else None)
+        self.tremor = (TremorGenerator(phys.tremor, self.patient.axis_scale(np.asarray(phys.tremor.max_torque)), self.patient.normalise)
+                       if on_patient else TremorGenerator(phys.tremor))
         self.max_tremor_torque = self.tremor.max_torque
-        peak_torque = self.tremor.max_torque * self.tremor.axis_scale  # N·m per joint, the patient's scale included
+        peak_torque = self.tremor.max_torque * self.tremor.axis_scale  # N·m per joint, the patient's scale included (a wrist patient's: its fundamental)
         self.axis_weights = tremor_axis_weights(peak_torque, self.tremor_mask, cfg.axis_balance)
         self.residual_authority = residual_authority(cfg, peak_torque, self.tremor_mask)
         self.max_deviation = np.deg2rad(cfg.max_deviation_deg)

@@ -2,23 +2,35 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
 import pytest
+from scipy import signal
 
 from pipeline.arm import JOINTS
-from pipeline.sim.randomisation import RandomisationConfig, patient_ranges
+from pipeline.sim.kinematics import forward_kinematics
+from pipeline.sim.physics import PhysicsConfig
+from pipeline.sim.randomisation import RandomisationConfig, patient_ranges, sample_episode_params
 from pipeline.sim.references import load_references, make_reference_parquet
 from pipeline.sim.tremor import (
     MAX_TREMOR_TORQUE,
+    WRIST_SCHEMA,
     PatientSpread,
     TremorConfig,
+    TremorGenerator,
+    TremorParams,
+    WristRate,
+    axis_mask,
     load_patient_tremor,
     patient_tremor,
     resolve_case,
 )
 from pipeline.sim.vector_env import make_vector_env
+from pipeline.sim.wrist_rate import SEGMENT_BODY, free_arm_sensor, place_wrist_tremor, rate_gains, segment_rate
+from pipeline.tremor.identify import TremorIdentificationConfig
+from pipeline.tremor.wrist import SCHEMA, WristRecording, wrist_document
 
 DOC = {  # the parts of a tremor stage document (docs/tremor.md) the simulation reads
     "subject": "p1",
@@ -138,3 +150,138 @@ def test_generic_training_can_be_evaluated_on_the_patient(refs, tremor_dir):
     assert train_peaks.min() >= 0.1 - 1e-9 and train_peaks.max() <= 1.0 + 1e-9  # generic amplitude range
     assert (np.abs(test_peaks - 6.0) <= 0.5 * 6.0 + 1e-9).all()  # the patient's test amplitude range
     assert not np.allclose(np.sort(train_peaks * MAX_TREMOR_TORQUE[sfe]), np.sort(test_peaks))
+
+
+# --- a wrist-only patient (schema tremor-wrist/1) ------------------------------------------------
+
+WRIST_DOC = {  # the parts of a wrist-path document the simulation reads (docs/tremor.md)
+    "schema": "tremor-wrist/1", "subject": "w1", "sensor": {"id": "imu1", "segment": "wrist"}, "tremor": True,
+    "status": "tremor", "frequency_hz": 5.0, "harmonic_hz": 10.0, "harmonic_ratio_rate": 0.3,
+    "amplitude_deg_s": {"mean": 66.0, "p10": 48.0, "p50": 65.5, "p90": 86.7}, "modulation_depth": 0.33, "modulation_hz": 0.2,
+}
+NOMINAL = {"frequency_hz": 0.0, "amplitude": [1.0, 1.0], "harmonic_db": 0.0, "modulation_depth": 0.0, "modulation_hz": 0.0}
+
+
+def test_the_schema_is_the_tremor_stages():
+    assert WRIST_SCHEMA == SCHEMA == WRIST_DOC["schema"]
+
+
+def test_a_wrist_patient_from_the_document():
+    p = patient_tremor(WRIST_DOC)
+    assert p.axes == () and p.wrist == WristRate("wrist", 66.0, 0.3) and p.normalise == "fundamental"
+    assert (p.frequency_hz, p.harmonic_hz, p.modulation_depth, p.modulation_hz) == (5.0, 10.0, 0.33, 0.2)
+    assert patient_tremor(WRIST_DOC, axes="SFE-EFE").axes == ("SFE", "EFE")
+    unmodulated = patient_tremor({**WRIST_DOC, "modulation_hz": None, "harmonic_hz": None, "harmonic_ratio_rate": None})
+    assert unmodulated.modulation_depth == 0.0 and unmodulated.harmonic_hz == 10.0 and unmodulated.wrist.harmonic_ratio_rate is None
+    with pytest.raises(ValueError, match="w.json: no tremor found: amplitude .* nothing to simulate"):
+        patient_tremor({**WRIST_DOC, "tremor": False, "status": "no tremor found: amplitude 0.02 deg < 0.4 deg"}, "w.json")
+
+
+def test_auto_case_of_a_wrist_patient_is_patient_axes_else_the_environments():
+    assert resolve_case("auto", patient_tremor(WRIST_DOC), "EFE") == "EFE"
+    assert resolve_case("auto", patient_tremor(WRIST_DOC, axes="SFE-EFE"), "EFE") == "SFE-EFE"
+    assert resolve_case("SAA", patient_tremor(WRIST_DOC), "EFE") == "SAA"
+    with pytest.raises(ValueError, match="unknown tremor axes"):
+        TremorConfig(patient_axes="ELBOW")
+
+
+def test_segment_rate_is_the_derivative_of_the_segments_orientation():
+    rng = np.random.default_rng(0)
+    q, qd, h = rng.uniform(-0.8, 0.8, (5, 7)), rng.normal(0, 1.0, (5, 7)), 1e-6
+    for segment, body in SEGMENT_BODY.items():
+        r0, r1 = (forward_kinematics(q + s * qd * h).rotation[:, body] for s in (-1, 1))
+        w = (r1 - r0) / (2 * h) @ forward_kinematics(q).rotation[:, body].transpose(0, 2, 1)  # Ṙ·Rᵀ = [ω]×
+        omega = np.stack([w[:, 2, 1], w[:, 0, 2], w[:, 1, 0]], axis=1)
+        assert segment_rate(q, qd, segment) == pytest.approx(omega, abs=1e-6)
+        assert np.linalg.norm(segment_rate(q, qd, segment, sensor_frame=True), axis=1) == pytest.approx(np.linalg.norm(omega, axis=1))
+    assert np.abs(segment_rate(q, qd * (np.arange(7) >= 5), "wrist")).max() == 0.0  # the wrist joints do not turn a wrist band
+
+
+def _wrist_env(tmp_path, refs, doc, case="auto", axes="", n=4, **tremor):
+    (tmp_path / f"{doc['subject']}.json").write_text(json.dumps(doc))
+    one = [1.0, 1.0]
+    sim = {"tremor": {"source": "patient", "patient": doc["subject"], "patient_dir": str(tmp_path), "patient_axes": axes,
+                      "patient_train": NOMINAL, **tremor},
+           "randomisation": {"train": {"anatomy_scale": one, "precision": one, "shift": [0.0, 0.0]}}}  # fmt: skip
+    return make_vector_env(refs, sim, n, case=case, assignment="fixed")
+
+
+def _simulated_sensor(env, segment: str) -> list[WristRecording]:
+    t, rate = free_arm_sensor(env, segment)
+    return [WristRecording(f"e{i}", t, rate[i], None, 1.0 / env.dt) for i in range(env.num_envs)]
+
+
+@pytest.fixture(scope="module")
+def long_refs(tmp_path_factory):
+    return load_references([make_reference_parquet(tmp_path_factory.mktemp("ref"), takes=1, n_steps=(1200,))])
+
+
+@pytest.mark.parametrize("segment, case, doc", [
+    ("wrist", "EFE", {}),
+    ("wrist", "FPS", {"frequency_hz": 6.5, "harmonic_hz": 13.0, "amplitude_deg_s": {"mean": 40.0}, "modulation_depth": 0.5, "modulation_hz": 0.3}),
+    ("hand", "EFE", {"frequency_hz": 4.2, "harmonic_hz": 8.4, "harmonic_ratio_rate": 0.15, "modulation_hz": None}),
+])
+def test_the_simulated_sensor_shows_the_recorded_wrist_tremor(tmp_path, long_refs, segment, case, doc):
+    """The torque placed on one axis gives the simulated sensor (the free arm, its kinematics at the
+    pose it plays) the recorded rate: the wrist path, run on it, reads the patient's figures back."""
+    doc = {**WRIST_DOC, "sensor": {"segment": segment}, **doc}
+    env = _wrist_env(tmp_path, long_refs, doc, case="auto", axes=case)
+    assert env.case == case and env.tremor.normalise == "fundamental"
+    sim = wrist_document("sim", _simulated_sensor(env, segment), TremorIdentificationConfig())
+    assert sim["tremor"] and sim["windows_tremor"] == sim["windows_total"]
+    assert sim["frequency_hz"] == pytest.approx(doc["frequency_hz"], abs=0.05)
+    assert sim["amplitude_deg_s"]["mean"] == pytest.approx(doc["amplitude_deg_s"]["mean"], rel=0.02)  # measured −1.1…−0.5 %
+    assert sim["harmonic_ratio_rate"] == pytest.approx(doc["harmonic_ratio_rate"], rel=0.1)
+    if doc["modulation_hz"]:
+        assert sim["modulation_depth"] == pytest.approx(doc["modulation_depth"], abs=0.05)
+        assert sim["modulation_hz"] == pytest.approx(doc["modulation_hz"], abs=0.03)
+    else:  # unmodulated: what is left is the pose's (the kinematics) and the windows' spread
+        assert env.ranges.modulation_depth == [0.0, 0.0] and sim["modulation_depth"] < 0.1
+
+
+def test_several_axes_share_the_recorded_rate_in_mean_square(long_refs):
+    mask = axis_mask("SFE-EFE")
+    anatomy = PhysicsConfig().anatomy.matrices()
+    poses = np.concatenate([r.q_ref for r in long_refs])
+    placed = place_wrist_tremor(patient_tremor(WRIST_DOC), mask, anatomy, poses, 0.025)
+    gains = rate_gains(5.0, anatomy, poses, "wrist", 0.025)
+    shares = [(placed.torque_nm[a] * gains[JOINTS.index(a)]) ** 2 for a in ("SFE", "EFE")]
+    assert shares == pytest.approx([np.deg2rad(66.0) ** 2 / 2] * 2)
+    assert placed.axes == ("SFE", "EFE") and placed.axis_scale(MAX_TREMOR_TORQUE)[JOINTS.index("SAA")] == 1.0
+    with pytest.raises(ValueError, match="not a wrist patient"):
+        place_wrist_tremor(patient_tremor(DOC), mask, anatomy, poses, 0.025)
+
+
+def test_the_episodes_draw_the_modulation_around_the_patients(tmp_path, long_refs):
+    for ranges, spread in (("train", TremorConfig().patient_train), ("test", TremorConfig().patient_test)):
+        (tmp_path / "w1.json").write_text(json.dumps(WRIST_DOC))
+        env = make_vector_env(long_refs, {"tremor": {"source": "patient", "patient": "w1", "patient_dir": str(tmp_path)}},
+                              4, ranges=ranges, case="auto")  # fmt: skip
+        assert env.ranges.modulation_depth == pytest.approx([0.33 - spread.modulation_depth, 0.33 + spread.modulation_depth])
+        assert env.ranges.modulation_hz == pytest.approx([0.2 - spread.modulation_hz, 0.2 + spread.modulation_hz])
+        depths = [sample_episode_params(np.random.default_rng(k), env.ranges, 7).tremor.modulation_depth for k in range(20)]
+        assert min(depths) >= env.ranges.modulation_depth[0] and max(depths) <= env.ranges.modulation_depth[1] and np.std(depths) > 0
+
+
+def test_modulation_is_drawn_after_everything_else_and_only_where_the_ranges_modulate():
+    plain = RandomisationConfig().train
+    modulated = dataclasses.replace(plain, modulation_depth=[0.2, 0.4], modulation_hz=[0.1, 0.3])
+    a, b = (sample_episode_params(np.random.default_rng(7), r, 7) for r in (plain, modulated))
+    assert a.tremor.modulation_depth == 0.0 and 0.2 <= b.tremor.modulation_depth <= 0.4 and 0.1 <= b.tremor.modulation_hz <= 0.3
+    for name in ("f1", "f2", "amplitude", "a1_db", "a2_db", "phase1", "phase2"):
+        assert np.array_equal(getattr(a.tremor, name), getattr(b.tremor, name)), name
+    assert np.array_equal(a.shifts, b.shifts) and np.array_equal(a.inertia, b.inertia)
+
+
+def test_the_fundamental_normalisation_sets_the_fundamentals_torque():
+    gen = TremorGenerator(TremorConfig(noise_std=0.0), np.full(7, 0.4), normalise="fundamental")
+    params = TremorParams(5.0, 10.0, 0.5, np.full(7, -3.0), np.full(7, -12.0), np.zeros(7), np.zeros(7))
+    tau = gen.episode(np.random.default_rng(0), 1600, 0.025, axis_mask("EFE"), params)
+    x = tau[:, JOINTS.index("EFE")]
+    spectrum = 2 * np.abs(np.fft.rfft(x)) / len(x)  # 40 s: 5 and 10 Hz on the grid
+    assert spectrum[200] == pytest.approx(0.5 * 5.0 * 0.4) and spectrum[400] == pytest.approx(0.5 * 5.0 * 0.4 * 10 ** (-9 / 20))
+    modulated = dataclasses.replace(params, modulation_depth=0.3, modulation_hz=0.25)
+    env = np.abs(signal.hilbert(gen.episode(np.random.default_rng(0), 1600, 0.025, axis_mask("EFE"), modulated)[:, 3]))
+    assert env[200:-200].max() == pytest.approx(1.3 * 1.0 * (1 + 10 ** (-9 / 20)), rel=0.05)
+    with pytest.raises(ValueError, match="normalisation"):
+        TremorGenerator(normalise="rms")
