@@ -133,6 +133,7 @@ stages:
         - evaluate
         - train.seeds
         - train.subjects
+        - train.fallback_subjects
         - train.reference_dir
       outs:
         - evaluation/${item}        # summary.json (every statistic), episodes.csv, arm.gif

@@ -198,6 +198,7 @@ train:
   threads: 1
   device: auto
   subjects: [virtual_01]
+  fallback_subjects: [endrei2025, virtual_01]
   reference_dir: processed/reference
   ranges: train
   assignment: cyclic

@@ -14,7 +14,7 @@ sim:
     source: patient
     patient: virtual_02
 train:
-  subjects: [virtual_02]
+  subjects: auto  # the patient's own movements: virtual_02 has arm sensors, so its references
   generic_baseline: true
 evaluate:
   controllers: [td7, td7_generic, none, oracle, classical]

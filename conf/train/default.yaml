@@ -10,7 +10,11 @@ checkpoint_every: 20000
 log_every: 4000
 threads: 1            # torch threads; 1 measured fastest for these networks on a shared 2-core CPU
 device: auto          # auto | cpu | cuda
-subjects: [virtual_01]  # empty: data.subjects (virtual_02, the tremor subject, feeds experiment=patient)
+# the references trained and evaluated on: subject names (empty: data.subjects), or auto: the
+# patient's own movements (sim.tremor.patient) where it has arm sensors, else the first of
+# fallback_subjects in data.subjects (experiment=patient: virtual_02's own; wrist_patient: virtual_01)
+subjects: [virtual_01]
+fallback_subjects: [endrei2025, virtual_01]  # the paper's recordings where imported (make import-endrei), else virtual_01
 reference_dir: processed/reference
 ranges: train
 assignment: cyclic    # every seed's env i plays the same recordings: the seeds' update bursts coincide

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pyarrow.parquet as pq
 
 from pipeline.arm import MEASURED_JOINTS, N_JOINTS
 from pipeline.errors import DataError
@@ -81,6 +82,18 @@ def _read_one(path: Path) -> tuple[pd.DataFrame, float]:
         row, col = np.argwhere(~np.isfinite(angles))[0]
         raise DataError(path, f"column {ANGLE_COLUMNS[col]} row {row}: not a finite number")
     return df, rate
+
+
+def has_references(path: str | Path) -> bool:
+    """Whether the reference table at ``path`` has recordings (a subject without arm sensors or
+    movement recordings has an empty one); DataError naming the file where it is missing or unreadable."""
+    path = Path(path)
+    if not path.exists():
+        raise DataError(path, "reference file not found (run the reference stage for this subject)")
+    try:
+        return pq.ParquetFile(path).metadata.num_rows > 0
+    except Exception as exc:  # pyarrow raises several types for a corrupt file
+        raise DataError(path, f"cannot read parquet: {exc}") from None
 
 
 def load_references(paths: str | Path | Iterable[str | Path]) -> list[Reference]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from typing import Any
 
 
 @dataclass
@@ -30,9 +31,16 @@ class TrainConfig:
     """torch intra-op threads (measured: 1 is fastest for these small networks on a shared 2-core CPU)."""
     device: str = "auto"
     """auto (CUDA when present, else CPU), cpu or cuda."""
-    subjects: list[str] = field(default_factory=lambda: ["virtual_01"])
-    """Subjects whose ``processed/reference/<subject>.parquet`` are trained on; empty = ``data.subjects``
-    (the shipped subject without tremor by default; the tremor subject feeds ``experiment=patient``)."""
+    subjects: Any = field(default_factory=lambda: ["virtual_01"])
+    """Subjects whose ``processed/reference/<subject>.parquet`` are trained on (and evaluated on): a
+    list of names (empty = ``data.subjects``; the shipped subject without tremor by default), or
+    ``auto``: the patient's own movements (``sim.tremor.patient``) where its reference table has
+    recordings (upper-arm and forearm sensors and movement recordings), else the first of
+    ``fallback_subjects`` that ``data.subjects`` lists (``pipeline.train.run.training_subjects``)."""
+    fallback_subjects: list[str] = field(default_factory=lambda: ["endrei2025", "virtual_01"])
+    """``subjects: auto`` without the patient's own references (a wrist-only patient, or no patient's
+    tremor): the paper's recordings where they were imported (``make import-endrei``, and endrei2025
+    added to ``data.subjects``), else the shipped virtual_01."""
     reference_dir: str = "processed/reference"
     """Directory holding the reference trajectories."""
     ranges: str = "train"
@@ -48,6 +56,9 @@ class TrainConfig:
     tremor ranges, in the same batch (``models/<case>/generic/seed_<s>/``), the baseline that the
     evaluation's ``td7_generic`` controller runs on the patient's tremor (experiment=patient)."""
 
+
+#: ``train.subjects`` resolved per patient (``TrainConfig.subjects``).
+AUTO_SUBJECTS = "auto"
 
 #: Fields that do not change what is computed: a checkpoint written under other values resumes.
 RESUMABLE_FIELDS: frozenset[str] = frozenset({"steps", "checkpoint_every", "log_every", "threads", "device"})

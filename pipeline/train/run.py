@@ -39,10 +39,11 @@ from pipeline.arm import JOINTS
 from pipeline.config import section, typed
 from pipeline.errors import ConfigError
 from pipeline.sim.env_config import ASSIGNMENTS
-from pipeline.sim.references import Reference, load_references, movement_groups
+from pipeline.sim.references import Reference, has_references, load_references, movement_groups
+from pipeline.sim.tremor import TremorConfig
 from pipeline.sim.vector_env import make_vector_env
 from pipeline.train import state as checkpoint
-from pipeline.train.config import RESUMABLE_FIELDS, TrainConfig
+from pipeline.train.config import AUTO_SUBJECTS, RESUMABLE_FIELDS, TrainConfig
 from pipeline.train.episodes import EpisodeStats, EpisodeSummary
 
 log = logging.getLogger(__name__)
@@ -67,12 +68,34 @@ def resolve_device(name: str) -> torch.device:
     return torch.device(name)
 
 
+def training_subjects(cfg: TrainConfig, params: dict[str, Any], root: Path = Path("."), source: str | Path = "params.yaml") -> list[str]:
+    """The subjects whose references are trained and evaluated on: ``train.subjects`` (empty:
+    ``data.subjects``), or for ``auto`` the patient's own (``sim.tremor.patient``, where
+    ``sim.tremor`` uses a patient's tremor and its reference table has recordings), else the first
+    of ``train.fallback_subjects`` in ``data.subjects``. DataError naming the patient's reference
+    file where it is missing; ConfigError where nothing is left."""
+    data = list(section(params, "data.subjects", source))
+    if cfg.subjects != AUTO_SUBJECTS:
+        subjects = list(cfg.subjects) or data
+        if not subjects:
+            raise ConfigError(source, "no subjects to train on (train.subjects and data.subjects are empty)")
+        return subjects
+    tremor = typed(TremorConfig, (params.get("sim") or {}).get("tremor"), source, "sim.tremor")
+    patient = tremor.patient if "patient" in (tremor.source, tremor.test_source) else ""
+    if patient and has_references(root / cfg.reference_dir / f"{patient}.parquet"):
+        return [patient]
+    fallback = [s for s in cfg.fallback_subjects if s in data]
+    if not fallback:
+        raise ConfigError(source, f"train.subjects auto: {'no patient' if not patient else patient + ' has no references'} and "
+                                  f"none of train.fallback_subjects {list(cfg.fallback_subjects)} is in data.subjects {data}")
+    log.info("train.subjects auto: %s's references (%s)", fallback[0],
+             f"{patient} has no arm sensors or movement recordings" if patient else "no patient's tremor")
+    return fallback[:1]
+
+
 def reference_files(cfg: TrainConfig, params: dict[str, Any], root: Path = Path(".")) -> list[Path]:
-    """``<reference_dir>/<subject>.parquet`` for ``train.subjects`` (or ``data.subjects``)."""
-    subjects = list(cfg.subjects) or list(section(params, "data.subjects"))
-    if not subjects:
-        raise ConfigError("params.yaml", "no subjects to train on (train.subjects and data.subjects are empty)")
-    return [root / cfg.reference_dir / f"{s}.parquet" for s in subjects]
+    """``<reference_dir>/<subject>.parquet`` for the ``training_subjects``."""
+    return [root / cfg.reference_dir / f"{s}.parquet" for s in training_subjects(cfg, params, root)]
 
 
 def _references_id(refs: list[Reference]) -> list[str]:
@@ -141,6 +164,8 @@ def train_config(params: dict[str, Any], source: str | Path = "params.yaml") -> 
         raise ConfigError(source, f"train.seeds must be a non-empty list of distinct integers, got {list(cfg.seeds)}")
     if cfg.assignment not in ASSIGNMENTS:
         raise ConfigError(source, f"train.assignment must be one of {list(ASSIGNMENTS)}, got {cfg.assignment!r}")
+    if cfg.subjects != AUTO_SUBJECTS and not (isinstance(cfg.subjects, list) and all(isinstance(x, str) for x in cfg.subjects)):
+        raise ConfigError(source, f"train.subjects must be a list of subject names or {AUTO_SUBJECTS!r}, got {cfg.subjects!r}")
     return cfg
 
 

@@ -1,13 +1,16 @@
-"""conf/train/default.yaml and TrainConfig agree; unknown keys are rejected."""
+"""conf/train/default.yaml and TrainConfig agree; unknown keys are rejected; train.subjects auto resolves per patient."""
 
 import dataclasses
 
+import pandas as pd
 import pytest
 import yaml
 
 from pipeline.config import CONF_DIR, compose, typed
-from pipeline.errors import ConfigError
+from pipeline.errors import ConfigError, DataError
+from pipeline.sim.references import ANGLE_COLUMNS, KEY_COLUMNS, make_reference_parquet
 from pipeline.train.config import TrainConfig
+from pipeline.train.run import reference_files, train_config, training_subjects
 
 
 def test_default_yaml_equals_dataclass_defaults():
@@ -24,3 +27,60 @@ def test_experiment_paper_is_the_papers_budget():
     params = compose(["experiment=paper"])
     cfg = typed(TrainConfig, params["train"])
     assert cfg.steps == 6_000_000 and cfg.num_envs == 8
+
+
+def _subjects_params(tmp_path, subjects, data, tremor=None):
+    params = compose()
+    params["data"]["subjects"] = data
+    params["train"].update(subjects=subjects, reference_dir=str(tmp_path))
+    params["sim"]["tremor"].update(tremor or {})
+    return params
+
+
+def _patient_tables(tmp_path):
+    make_reference_parquet(tmp_path, subject="arm", takes=1, n_steps=(60,))
+    pd.DataFrame(columns=[*KEY_COLUMNS, *ANGLE_COLUMNS]).to_parquet(tmp_path / "wrist.parquet")  # no arm sensors
+
+
+@pytest.mark.parametrize("patient, data, expected", [
+    ("arm", ["arm", "virtual_01"], ["arm"]),  # arm sensors: the patient's own movements
+    ("wrist", ["wrist", "virtual_01"], ["virtual_01"]),  # wrist only: the fallback set
+    ("wrist", ["wrist", "virtual_01", "endrei2025"], ["endrei2025"]),  # the paper's recordings where imported
+    ("", ["virtual_01"], ["virtual_01"]),  # no patient's tremor
+])
+def test_auto_subjects_resolve_per_patient(tmp_path, patient, data, expected):
+    _patient_tables(tmp_path)
+    tremor = {"source": "patient", "patient": patient} if patient else {}
+    params = _subjects_params(tmp_path, "auto", data, tremor)
+    cfg = train_config(params)
+    assert training_subjects(cfg, params, tmp_path.parent) == expected
+    assert reference_files(cfg, params) == [tmp_path / f"{s}.parquet" for s in expected]
+
+
+def test_listed_subjects_are_taken_as_they_are(tmp_path):
+    params = _subjects_params(tmp_path, [], ["a", "b"])
+    assert training_subjects(train_config(params), params) == ["a", "b"]
+    params = _subjects_params(tmp_path, ["b"], ["a", "b"])
+    assert training_subjects(train_config(params), params) == ["b"]
+
+
+def test_auto_subjects_without_a_fallback_or_the_patients_table_are_refused(tmp_path):
+    _patient_tables(tmp_path)
+    params = _subjects_params(tmp_path, "auto", ["wrist"], {"source": "patient", "patient": "wrist"})
+    with pytest.raises(ConfigError, match="wrist has no references and none of train.fallback_subjects"):
+        training_subjects(train_config(params), params)
+    params = _subjects_params(tmp_path, "auto", ["nobody"], {"source": "patient", "patient": "nobody"})
+    with pytest.raises(DataError, match="nobody.parquet: reference file not found"):
+        training_subjects(train_config(params), params)
+
+
+@pytest.mark.parametrize("subjects", ["virtual_01", 3, [1, 2]])
+def test_subjects_are_a_list_of_names_or_auto(subjects):
+    params = compose()
+    params["train"]["subjects"] = subjects
+    with pytest.raises(ConfigError, match="train.subjects must be a list of subject names or 'auto'"):
+        train_config(params)
+
+
+def test_the_presets_resolve_their_references():
+    assert compose(["experiment=patient"])["train"]["subjects"] == compose(["experiment=wrist_patient"])["train"]["subjects"] == "auto"
