@@ -1,103 +1,102 @@
 """Wrist tremor benchmark: the virtual wrist subject against its truth, real wrist recordings,
-agreement with ParaDigMa, and the amplitude's bias over modulation depth and frequency.
+agreement with ParaDigMa, the amplitude's bias over modulation depth and frequency, and the
+simulator's wrist sensor on a wrist patient's tremor.
 
-    python -m bench.wrist [--params params.yaml] [--raw raw] [--shared ../shared]
-                          [--paradigma-python .venv-paradigma/bin/python] [--no-sweep]
+    python -m bench.wrist [--params params.yaml] [--raw raw] [--shared ../shared] [--no-sweep]
 
-1. The shipped wrist subjects (raw/*/ with a ``segment: wrist`` sensor and tremor.truth.yaml,
-   raw/virtual_03) through pipeline.tremor.wrist, with the accelerometer (gravity cue) and
-   without it: frequency (target within 0.2 Hz), amplitude in deg/s (within 10 %), and the share
-   of 4 s windows whose at-rest and tremor calls agree with the truth (each >= 95 %).
-2. Real recordings read in place from ../shared (skipped where absent): tremorwear's four
-   (line 1 the rate, then ``t acc gyr`` in m/s² and rad/s) and Axivity's ``test_data.CWA``
-   (read with scikit-digital-health): frequency and amplitude per recording, and the healthy
-   one (H1) "no tremor found".
-3. ParaDigMa's tremor pipeline on every recording of 1 and 2 (bench/paradigma_tremor.py,
-   in-process where ``paradigma`` imports, else in the separate environment): the share of windows
-   where both say the same tremor / no tremor (ours: tremor at rest, as ParaDigMa's), and of the
-   windows both call tremor, the share whose frequencies agree within 0.25 Hz (targets >= 90 %
-   and >= 90 % on every recording).
+Every recording is read as the pipeline reads it: ingest (pipeline.imu.ingest: the subject's
+layout, validation, SI units, the uniform rate), then the wrist sensor's series of the ingest
+table (pipeline.tremor.sensors.wrist_recordings), as the tremor stage does.
+
+1. The shipped wrist subjects (raw/*/ with a wrist or hand sensor, no arm sensors, and
+   tremor.truth.yaml: raw/virtual_03) through pipeline.tremor.wrist, with the accelerometer
+   (gravity cue) and without it: frequency (target within 0.2 Hz), amplitude in deg/s (within
+   10 %), and the share of 4 s windows whose at-rest and tremor calls agree with the truth (each
+   >= 95 %).
+2. Real recordings read in place from ../shared (skipped where absent), each as a subject of its
+   own described by an import description: tremorwear's four (line 1 the rate, then ``t acc gyr``
+   in m/s² and rad/s) and Axivity's ``test_data.CWA`` (format cwa, read with
+   scikit-digital-health): frequency and amplitude per recording, and the healthy one (H1) "no
+   tremor found".
+3. ParaDigMa's tremor pipeline (bench/paradigma_tremor.py, in this process: the ``bench`` extra
+   installs paradigma) on every recording of 1 and 2: the share of windows where both say the same
+   tremor / no tremor (ours: tremor at rest, as ParaDigMa's), and of the windows both call tremor,
+   the share whose frequencies agree within 0.25 Hz (targets >= 90 % and >= 90 % on every
+   recording).
 4. The amplitude's bias over modulation depth 0.1–0.6 × frequency 3.5–8 Hz, on generated
    subjects: the joint-angle path (pipeline.tremor.identify on virtual_02-like truth angles) and
    the wrist path (virtual wrist subjects); target within 5 %.
+5. The simulator's wrist sensor (pipeline.sim.wrist_rate) on each subject of 1, its tremor placed
+   on one axis and on two (sim.tremor.source patient, nominal anatomy and the patient's figures
+   without spread, four synthetic 30 s movements): the wrist path run on the simulated sensor
+   against the recorded figures (amplitude target within 3 % on one axis; on two, the recorded
+   amplitude in mean square over the episodes' phases).
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 import os
-import re
-import subprocess
-import sys
 import tempfile
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import yaml
 
 from pipeline.config import PARAMS_FILE, load_typed
-from pipeline.imu.formats import UNIT_TO_SI
+from pipeline.imu import virtual_subject as vs
+from pipeline.imu import virtual_wrist as vw
+from pipeline.imu.formats import MOVEMENTS, SUBJECT_FILE, load_subject
+from pipeline.imu.ingest import ingest_subject
+from pipeline.sim.anatomy import D_NOMINAL, I_NOMINAL, K_NOMINAL
+from pipeline.sim.references import load_references, make_reference_parquet
+from pipeline.sim.vector_env import make_vector_env
+from pipeline.sim.wrist_rate import free_arm_sensor
 from pipeline.tremor.identify import RecordingAngles, TremorIdentificationConfig, identify
+from pipeline.tremor.sensors import sensor_of, tremor_paths, wrist_recordings
 from pipeline.tremor.wrist import WristRecording, wrist_document
+
+try:
+    from bench import paradigma_tremor
+except ImportError as exc:  # paradigma: the bench extra
+    paradigma_tremor, PARADIGMA_MISSING = None, str(exc)
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = Path(os.environ.get("TREMOR_EXO_SHARED", ROOT.parent / "shared"))  # as tests/conftest.py
-RUNNER = Path(__file__).with_name("paradigma_tremor.py")
-PARADIGMA_VENV_PYTHON = ROOT / ".venv-paradigma" / "bin" / "python"
-_NAME_RE = re.compile(r"^(?P<task>[a-z0-9_]+?)(?:_(?P<take>[0-9]+))?$")
+
+#: tremorwear's layout as an import description (docs/raw-format.md): line 1 the measured rate, then
+#: ``t acc_x..z gyr_x..z`` (t a nominal grid, not the clock), whitespace-separated, m/s² and rad/s.
+TREMORWEAR = {"sensor": {"id": "imu", "segment": "wrist", "units": {"acc": "m/s^2", "gyr": "rad/s"}},
+              "import": {"suffix": ".txt", "delimiter": "whitespace", "skip_lines": 1, "header": False,
+                         "rate": {"from": "line", "line": 1}, "time": {"column": 1, "unit": "none"},
+                         "columns": {"imu": {"acc": [2, 3, 4], "gyr": [5, 6, 7]}}}}  # fmt: skip
+#: Axivity's .cwa (the file states its units and rate).
+AXIVITY = {"sensor": {"id": "ax6", "segment": "wrist"}, "import": {"format": "cwa"}}
 
 
-# --- readers (until ingest reads wrist subjects) ------------------------------------------------
+# --- reading: ingest, then the wrist sensor's series --------------------------------------------
 
 
-def wrist_sensor(raw_dir: Path) -> dict | None:
-    """subject.yaml's sensor where the subject has exactly one, on the wrist; else None."""
-    spec = yaml.safe_load((raw_dir / "subject.yaml").read_text()) or {}
-    sensors = spec.get("sensors") or []
-    return sensors[0] if len(sensors) == 1 and sensors[0].get("segment") == "wrist" else None
+def subject_recordings(raw_dir: Path) -> list[WristRecording]:
+    """Every recording of the subject in ``raw_dir`` (any task), read as the tremor stage reads it."""
+    spec = load_subject(raw_dir)
+    segment = tremor_paths(spec.segments).distal
+    table, meta = ingest_subject(raw_dir)
+    return wrist_recordings(table, meta, segment, {spec.recording_name(p): p for p in spec.recordings()}, raw_dir)
 
 
-def read_wrist_subject(raw_dir: Path) -> list[WristRecording]:
-    """Every ``<task>[_<take>].csv`` of a wrist subject, in SI units."""
-    spec = yaml.safe_load((raw_dir / "subject.yaml").read_text())
-    sensor = wrist_sensor(raw_dir)
-    rate, sid, units = float(spec["sample_rate_hz"]), sensor["id"], sensor["units"]
-    out = []
-    for path in sorted(raw_dir.glob("*.csv")):
-        m = _NAME_RE.match(path.stem)
-        df = pd.read_csv(path)
-        acc, gyr = ([f"{sid}_{q}_{a}" for a in "xyz"] for q in ("acc", "gyr"))
-        out.append(WristRecording(
-            path.stem, df["time"].to_numpy(), df[gyr].to_numpy() * UNIT_TO_SI["gyr"][units["gyr"]],
-            df[acc].to_numpy() * UNIT_TO_SI["acc"][units["acc"]], rate, m["task"], int(m["take"]) if m["take"] else None, path,
-        ))  # fmt: skip
-    return out
-
-
-def read_tremorwear(path: Path) -> WristRecording:
-    """A tremorwear .txt: line 1 the measured rate (Hz; its ``t`` column is a nominal grid, not the
-    clock), then ``t acc_x acc_y acc_z gyr_x gyr_y gyr_z`` in ms, m/s², rad/s."""
-    with path.open() as f:
-        rate = float(f.readline())
-    d = np.loadtxt(path, skiprows=1)
-    task = path.stem.split("_", 1)[1]
-    return WristRecording(path.stem, np.arange(len(d)) / rate, d[:, 4:7], d[:, 1:4], rate, task, None, path)
-
-
-def read_cwa(path: Path) -> WristRecording:
-    """An Axivity .cwa file (scikit-digital-health's reader: acc in g, gyro in deg/s)."""
-    from skdh.io import ReadCwa
-
-    r = ReadCwa().predict(file=str(path))
-    if "gyro" not in r:
-        raise ValueError(f"{path}: no gyroscope (an AX3): the wrist tremor needs the gyro")
-    t = np.asarray(r["time"], float)
-    rate = (len(t) - 1) / (t[-1] - t[0])  # the device clock's mean rate (the nominal is r["fs"])
-    return WristRecording(path.stem, t - t[0], np.deg2rad(r["gyro"]), r["accel"] * UNIT_TO_SI["acc"]["g"], rate, "unlabelled", None, path)
+def read_in_place(source: Path, task: str, layout: dict, work: Path) -> WristRecording:
+    """One recording of ../shared as a subject of its own (a link to it, named ``<task>``, beside an
+    subject.yaml with ``layout``'s sensor and import description), read as the tremor stage reads it."""
+    d = work / source.stem
+    d.mkdir(parents=True)
+    (d / SUBJECT_FILE).write_text(yaml.safe_dump({"subject": source.stem, "sensors": [layout["sensor"]], "import": layout["import"]},
+                                                 sort_keys=False))  # fmt: skip
+    (d / f"{task}{source.suffix}").symlink_to(source.resolve())
+    (rec,) = subject_recordings(d)
+    return replace(rec, name=source.stem)
 
 
 def without_gravity_cue(recs: list[WristRecording]) -> list[WristRecording]:
@@ -105,32 +104,6 @@ def without_gravity_cue(recs: list[WristRecording]) -> list[WristRecording]:
 
 
 # --- ParaDigMa ---------------------------------------------------------------------------------
-
-
-def paradigma_mode(python: Path | None) -> tuple[str, Path | None]:
-    """('in-process', None), ('subprocess', interpreter) or ('absent', None)."""
-    if python is not None:
-        return "subprocess", python
-    if importlib.util.find_spec("paradigma") is not None:
-        return "in-process", None
-    if PARADIGMA_VENV_PYTHON.exists():
-        return "subprocess", PARADIGMA_VENV_PYTHON
-    return "absent", None
-
-
-def paradigma_windows(rec: WristRecording, mode: str, python: Path | None) -> list[dict]:
-    """ParaDigMa's per-window results for ``rec`` (bench/paradigma_tremor.py's JSON windows)."""
-    if mode == "in-process":
-        from bench import paradigma_tremor
-
-        return paradigma_tremor.windows(np.asarray(rec.t, float), np.asarray(rec.gyr_rad_s, float))
-    with tempfile.TemporaryDirectory(prefix="bench-paradigma-") as tmp:
-        src, dst = Path(tmp) / "in.npz", Path(tmp) / "out.json"
-        np.savez(src, t=rec.t, gyr=rec.gyr_rad_s, rate_hz=rec.rate_hz)
-        proc = subprocess.run([str(python), str(RUNNER), str(src), str(dst)], capture_output=True, text=True)
-        if proc.returncode != 0:
-            raise RuntimeError(f"ParaDigMa runner failed on {rec.name}: {proc.stderr.strip()[-2000:]}")
-        return json.loads(dst.read_text())["windows"]
 
 
 def agreement(ours: list[dict], theirs: list[dict], window_s: float, tolerance_hz: float = 0.25) -> dict:
@@ -160,18 +133,29 @@ def _share(a: list[bool], b: list[bool]) -> float:
     return float(np.mean(np.array(a) == np.array(b)))
 
 
+def wrist_subjects(raw: Path) -> list[Path]:
+    """The subjects under ``raw`` with a wrist or hand sensor, no arm sensors, and a tremor truth."""
+    out = []
+    for p in sorted(raw.glob(f"*/{SUBJECT_FILE}")):
+        paths = tremor_paths(load_subject(p.parent).segments)
+        if paths.distal and not paths.joints and (p.parent / "tremor.truth.yaml").exists():
+            out.append(p.parent)
+    return out
+
+
 def bench_virtual(raw: Path, cfg: TremorIdentificationConfig) -> list[tuple[str, WristRecording]]:
     """Section 1; returns the recordings it read (for ParaDigMa)."""
     out = []
-    subjects = [p.parent for p in sorted(raw.glob("*/subject.yaml")) if wrist_sensor(p.parent) and (p.parent / "tremor.truth.yaml").exists()]
+    subjects = wrist_subjects(raw)
     if not subjects:
         print(f"1. no wrist subject with tremor.truth.yaml under {raw}: skipped\n")
     for raw_dir in subjects:
         truth = yaml.safe_load((raw_dir / "tremor.truth.yaml").read_text())
-        recs = read_wrist_subject(raw_dir)
+        recs = subject_recordings(raw_dir)
         out += [(raw_dir.name, r) for r in recs]
         print(f"1. {raw_dir.name}: wrist tremor against tremor.truth.yaml ({truth['frequency_hz']:g} Hz, "
-              f"{truth['amplitude_deg_s']:.1f} deg/s = {truth['amplitude_deg']:.3f} deg, modulation {truth['modulation_depth']:g})")  # fmt: skip
+              f"{truth['amplitude_deg_s']:.1f} deg/s = {truth['amplitude_deg']:.3f} deg, modulation {truth['modulation_depth']:g}); "
+              f"read through ingest as the tremor stage reads it")  # fmt: skip
         for label, rs in (("with gravity cue", recs), ("gyro only", without_gravity_cue(recs))):
             doc = wrist_document(raw_dir.name, rs, cfg)
             df = abs(doc["frequency_hz"] - truth["frequency_hz"])
@@ -203,25 +187,23 @@ def bench_virtual(raw: Path, cfg: TremorIdentificationConfig) -> list[tuple[str,
 # --- 2. real recordings ------------------------------------------------------------------------
 
 
-def bench_real(shared: Path, cfg: TremorIdentificationConfig) -> list[tuple[str, WristRecording]]:
+def bench_real(shared: Path, cfg: TremorIdentificationConfig, work: Path) -> list[tuple[str, WristRecording]]:
     """Section 2; returns the recordings it read (for ParaDigMa)."""
     out = []
     tw = shared / "data" / "wrist" / "tremorwear"
     cwa = shared / "data" / "wrist" / "axivity" / "test_data.CWA"
     if tw.exists():
-        out += [("tremorwear", read_tremorwear(p)) for p in sorted(tw.glob("*.txt"))]
+        out += [("tremorwear", read_in_place(p, p.stem.split("_", 1)[1], TREMORWEAR, work)) for p in sorted(tw.glob("*.txt"))]
     else:
         print(f"2. {tw} not found (../shared absent): tremorwear skipped")
     if cwa.exists():
-        try:
-            out.append(("axivity", read_cwa(cwa)))
-        except ImportError as exc:
-            print(f"2. {cwa}: scikit-digital-health not installed ({exc}): skipped")
+        out.append(("axivity", read_in_place(cwa, "unlabelled", AXIVITY, work)))
     else:
         print(f"2. {cwa} not found (../shared absent): skipped")
     if out:
-        print("2. real wrist recordings (read in place; no labels): per recording, the tremor windows' or, without one, the "
-              "at-rest windows' largest 3–13 Hz component")  # fmt: skip
+        print("2. real wrist recordings (read in place through ingest, each a subject of its own described by an import "
+              "description; no labels): per recording, the tremor windows' or, without one, the at-rest windows' largest "
+              "3–13 Hz component")  # fmt: skip
     for source, rec in out:
         doc = wrist_document(rec.name, [rec], cfg)
         a, b = doc["amplitude_deg_s"], doc["amplitude_deg"]
@@ -238,17 +220,16 @@ def bench_real(shared: Path, cfg: TremorIdentificationConfig) -> list[tuple[str,
 # --- 3. ParaDigMa ------------------------------------------------------------------------------
 
 
-def bench_paradigma(recordings: list[tuple[str, WristRecording]], cfg: TremorIdentificationConfig, python: Path | None) -> None:
-    mode, python = paradigma_mode(python)
-    if mode == "absent":
-        print("3. ParaDigMa: not installed here nor in .venv-paradigma (make bench-imu builds it): skipped\n")
+def bench_paradigma(recordings: list[tuple[str, WristRecording]], cfg: TremorIdentificationConfig) -> None:
+    if paradigma_tremor is None:
+        print(f"3. ParaDigMa: not installed ({PARADIGMA_MISSING}; the bench extra installs it): skipped\n")
         return
-    print(f"3. agreement with ParaDigMa's tremor pipeline ({mode}{'' if python is None else ', ' + str(python)}), per 4 s window: "
+    print(f"3. agreement with ParaDigMa's tremor pipeline (paradigma {paradigma_tremor.version()}, in-process), per 4 s window: "
           "same tremor call (ours: tremor at rest) / frequency within 0.25 Hz where both say tremor")  # fmt: skip
     for source, rec in recordings:
         ours = wrist_document(rec.name, [rec], cfg)["recordings"][0]["windows"]
         try:
-            theirs = paradigma_windows(rec, mode, python)
+            theirs = paradigma_tremor.windows(np.asarray(rec.t, float), np.asarray(rec.gyr_rad_s, float))
         except RuntimeError as exc:
             print(f"  {source}/{rec.name}: ParaDigMa did not run ({exc})")
             continue
@@ -272,10 +253,6 @@ def joint_path_bias(f: float, depth: float, seed: int, cfg: TremorIdentification
     """The largest relative error (by size) of identify's per-joint amplitude on a virtual_02-like subject (the
     generator's movements and tremor at 100 Hz, truth angles + 0.05° noise) against A_j times the
     mean modulation where the tremor is on (tremor.truth.yaml's ``amplitude_deg``)."""
-    from pipeline.imu import virtual_subject as vs
-    from pipeline.imu.formats import MOVEMENTS
-    from pipeline.sim.anatomy import D_NOMINAL, I_NOMINAL, K_NOMINAL
-
     tremor = vs.VirtualTremor(frequency_hz=f, modulation_depth=depth)
     rng, rate = np.random.default_rng(seed), 100.0
     recs, on = [], []
@@ -297,8 +274,6 @@ def joint_path_bias(f: float, depth: float, seed: int, cfg: TremorIdentification
 def wrist_path_bias(f: float, depth: float, seed: int, cfg: TremorIdentificationConfig) -> float:
     """Relative error of the wrist path's amplitude (deg/s) on a virtual wrist subject with this
     tremor against its truth (pipeline.imu.virtual_wrist)."""
-    from pipeline.imu import virtual_wrist as vw
-
     gen = vw.WristGeneratorConfig(tremor=replace(vw.WRIST_TREMOR, frequency_hz=f, modulation_depth=depth))
     rng = np.random.default_rng(seed)
     errors = vw.draw_sensor_errors((vw.WRIST_SENSOR,), gen.noise, rng)[vw.WRIST_SENSOR.id]
@@ -323,19 +298,75 @@ def bench_bias(cfg: TremorIdentificationConfig) -> None:
     print()
 
 
+# --- 5. the simulator's wrist sensor on the patient's tremor -----------------------------------
+
+SIM_AXES = ("EFE", "FPS", "SFE-EFE")
+
+
+def simulated_wrist(doc: dict, axes: str, work: Path, seeds: int = 1) -> dict:
+    """The wrist path's figures of the simulator's sensor on ``doc``'s tremor placed on ``axes``:
+    four synthetic 30 s movements, nominal anatomy, the patient's figures without spread, zero
+    force; ``seeds`` episodes per movement (their amplitudes pooled)."""
+    work.mkdir(parents=True, exist_ok=True)
+    (work / "patient.json").write_text(json.dumps({**doc, "subject": "patient"}))
+    refs = load_references([make_reference_parquet(work, takes=1, n_steps=(1200,))])
+    exact = {"frequency_hz": 0.0, "amplitude": [1.0, 1.0], "harmonic_db": 0.0, "modulation_depth": 0.0, "modulation_hz": 0.0}
+    sim = {"tremor": {"source": "patient", "patient": "patient", "patient_dir": str(work), "patient_axes": axes, "patient_train": exact},
+           "randomisation": {"train": {"anatomy_scale": [1.0, 1.0], "precision": [1.0, 1.0], "shift": [0.0, 0.0]}}}  # fmt: skip
+    env = make_vector_env(refs, sim, len(refs), case="auto", assignment="fixed")
+    segment = env.patient.wrist.segment
+    recs = []
+    for seed in range(seeds):
+        t, rate = free_arm_sensor(env, segment, seed=seed)
+        recs += [WristRecording(f"{r.recording}_{seed}", t, rate[i], None, 1.0 / env.dt) for i, r in enumerate(refs)]
+    out = wrist_document("sim", recs, load_typed(TremorIdentificationConfig, "tremor"))
+    out["per_episode"] = [r["amplitude_deg_s"]["mean"] for r in out["recordings"]]
+    out["torque_nm"], out["torque_harmonic_ratio"] = env.patient.torque_nm, env.patient.harmonic_ratio
+    return out
+
+
+def bench_simulated(raw: Path, cfg: TremorIdentificationConfig, work: Path) -> None:
+    subjects = wrist_subjects(raw)
+    if not subjects:
+        return
+    print("5. the simulator's wrist sensor on the patient's tremor (pipeline.sim.wrist_rate; nominal anatomy, the patient's "
+          "figures without spread, zero force, four synthetic 30 s movements): the wrist path on the simulated sensor "
+          "against the recorded figures")  # fmt: skip
+    for raw_dir in subjects:
+        recs = subject_recordings(raw_dir)
+        doc = wrist_document(raw_dir.name, recs, cfg, sensor_of({"sensors": {}}, tremor_paths(load_subject(raw_dir).segments).distal))
+        a0 = doc["amplitude_deg_s"]["mean"]
+        print(f"  {raw_dir.name} recorded: {doc['frequency_hz']:.3f} Hz, {a0:.2f} deg/s, harmonic rate ratio {doc['harmonic_ratio_rate']}, "
+              f"modulation {doc['modulation_depth']:.3f} at {doc['modulation_hz']} Hz")  # fmt: skip
+        for axes in SIM_AXES:
+            several = "-" in axes
+            sim = simulated_wrist(doc, axes, work / f"{raw_dir.name}_{axes}", seeds=6 if several else 1)
+            per = np.array(sim["per_episode"])
+            err = (np.sqrt(np.mean(per**2)) if several else sim["amplitude_deg_s"]["mean"]) / a0 - 1
+            torque = ", ".join(f"{k} {v:.3f}" for k, v in sim["torque_nm"].items())
+            ok = abs(err) <= (0.05 if several else 0.03)
+            print(f"    on {axes:8s} fundamental torque {torque} N·m (harmonic ratio {sim['torque_harmonic_ratio']:.3f}): "
+                  f"{sim['frequency_hz']:.3f} Hz, {sim['amplitude_deg_s']['mean']:.2f} deg/s "
+                  f"({'RMS over ' + str(len(per)) + ' episodes ' if several else ''}{100 * err:+.1f} %; per episode "
+                  f"{per.min():.1f}–{per.max():.1f}), harmonic {sim['harmonic_ratio_rate']}, modulation {sim['modulation_depth']:.3f} "
+                  f"at {sim['modulation_hz']} Hz   {'PASS' if ok else 'FAIL'} ({'mean square within 5 %' if several else 'within 3 %'})")  # fmt: skip
+    print()
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--params", type=Path, default=PARAMS_FILE)
     p.add_argument("--raw", type=Path, default=ROOT / "raw")
     p.add_argument("--shared", type=Path, default=SHARED)
-    p.add_argument("--paradigma-python", type=Path, default=None, help="interpreter of a venv with paradigma (default: this one, else .venv-paradigma)")
     p.add_argument("--no-sweep", action="store_true", help="skip part 4 (the amplitude bias sweep)")
     args = p.parse_args(argv)
     cfg = load_typed(TremorIdentificationConfig, "tremor", args.params)
-    recordings = bench_virtual(args.raw, cfg) + bench_real(args.shared, cfg)
-    bench_paradigma(recordings, cfg, args.paradigma_python)
-    if not args.no_sweep:
-        bench_bias(cfg)
+    with tempfile.TemporaryDirectory(prefix="bench-wrist-") as tmp:
+        recordings = bench_virtual(args.raw, cfg) + bench_real(args.shared, cfg, Path(tmp) / "shared")
+        bench_paradigma(recordings, cfg)
+        if not args.no_sweep:
+            bench_bias(cfg)
+        bench_simulated(args.raw, cfg, Path(tmp) / "sim")
     return 0
 
 
