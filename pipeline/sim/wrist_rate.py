@@ -31,6 +31,9 @@ G(f)² = Σ_i T_i²·g_i(f)² (``DEFAULT_HARMONIC_RATIO`` where no harmonic was 
 nominal anatomy (an episode's randomised anatomy scales the response by its own factors), the
 linear model about the reference pose, the sensor rigid on its segment, and no tremor torque on
 joints that are not tremor axes.
+
+``free_arm_sensor(env, segment)`` reads the sensor off one zero-force episode of every env of a
+vector environment (what the test and bench/wrist.py run the wrist path on).
 """
 
 from __future__ import annotations

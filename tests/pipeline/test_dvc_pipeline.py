@@ -15,6 +15,7 @@ import pandas as pd
 import pytest
 from ._dvc_project import Project, data_stages, stages_of
 
+from pipeline.config import compose
 from pipeline.imu.virtual_subject import generate_subject
 from pipeline.io import read_parquet_metadata
 
@@ -259,3 +260,29 @@ def test_exp_run_study_trains_each_observation_mode_and_reports_every_case(repro
     shown = reproduced.dvc("metrics", "show")
     assert "metrics/sensor/SAA-EFE.json" in shown.output, shown
     print(f"\ndvc exp run (study, 2 cases × 2 modes): {result.seconds:.1f} s")
+
+
+def test_a_wrist_only_patient_gets_its_controller(reproduced: Project):
+    """experiment=wrist_patient's keys at the smoke budgets: adding the wrist-only virtual_03 runs its
+    data stages, its tremor from the wrist path, and trains and evaluates case auto on its tremor
+    with the fallback references (virtual_01), the generic-trained baseline beside."""
+    if not reproduced.full_pipeline:
+        pytest.skip("REPRO_TARGETS covers only the data stages")
+    wrist = {k: v for k, v in compose(["experiment=wrist_patient"]).items() if k in ("sim", "train", "evaluate")}
+    overrides = ("experiment=smoke", "data.subjects=[virtual_01,virtual_03]", "cases=[auto]",
+                 f"sim.tremor.source={wrist['sim']['tremor']['source']}", f"sim.tremor.patient={wrist['sim']['tremor']['patient']}",
+                 f"train.subjects={wrist['train']['subjects']}", "train.generic_baseline=true",
+                 f"evaluate.controllers=[{','.join(wrist['evaluate']['controllers'])}]")  # fmt: skip
+    result = reproduced.dvc("exp", "run", *[arg for o in overrides for arg in ("-S", o)])
+    assert data_stages(result.ran) == stages_of("virtual_03"), result
+    assert {"train@auto", "evaluate@auto", "report"} <= result.ran, result
+    root = reproduced.root
+    doc = json.loads((root / "processed" / "tremor" / "virtual_03.json").read_text())
+    assert doc["schema"] == "tremor-wrist/1" and doc["tremor"]
+    summary = json.loads((root / "evaluation" / "auto" / "summary.json").read_text())
+    assert summary["axes"] == "EFE" and summary["tremor"] == {"source": "patient", "patient": "virtual_03"}
+    assert {r.split("/")[0] for r in summary["recordings"]} == {SHIPPED}
+    assert "td7_generic" in json.loads((root / "metrics" / "auto.json").read_text())
+    text = (root / "reports" / "report.md").read_text()
+    assert "### virtual_03: tremor at 5.00 Hz" in text and "#### virtual_03: the controller trained on its tremor" in text
+    print(f"\ndvc exp run (wrist patient): {result.seconds:.1f} s")

@@ -11,25 +11,17 @@ import pandas as pd
 import pytest
 import yaml
 
-from pipeline.config import PARAMS_FILE, load_params
+from pipeline.config import PARAMS_FILE
 from pipeline.imu.ingest import ingest_subject
 from pipeline.stages import ingest, tremor
 from pipeline.tremor.sensors import tremor_paths, wrist_recordings
 from pipeline.tremor.wrist import SCHEMA
+from tests.tremor.test_stage import _params
 
 ROOT = PARAMS_FILE.parent
 WRIST = "virtual_03"
 ARM = "virtual_02"
 TRUTH = yaml.safe_load((ROOT / "raw" / WRIST / "tremor.truth.yaml").read_text())
-
-
-def _params(tmp_path, **sections) -> str:
-    params = load_params(PARAMS_FILE)
-    for key, values in sections.items():
-        params[key] = {**params[key], **values}
-    path = tmp_path / "params.yaml"
-    path.write_text(yaml.safe_dump(params))
-    return str(path)
 
 
 def _run(tmp_path, raw, subject: str, params: str | None = None) -> int:
