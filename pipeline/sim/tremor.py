@@ -64,7 +64,7 @@ class PatientSpread:
     """How far the episodes' tremor strays from the patient's identified one."""
 
     frequency_hz: float = 0.25  # f1 within the dominant frequency ± this; f2 within the harmonic's ± twice it
-    amplitude: list[float] = field(default_factory=lambda: [0.8, 1.25])  # factor on the patient's peak torque
+    amplitude: list[float] = field(default_factory=lambda: [0.8, 1.25])  # factor on the patient's torque
     harmonic_db: float = 3.0  # the harmonic's level within the identified one ± this, dB
     modulation_depth: float = 0.1  # the amplitude modulation's depth within the identified one ± this (wrist patient)
     modulation_hz: float = 0.05  # ... its frequency within the identified one ± this, Hz
@@ -178,12 +178,13 @@ def wrist_patient_tremor(doc: dict, path: str | Path = "tremor file", axes: str 
     if not doc.get("tremor"):
         raise ValueError(f"{path}: {doc.get('status', 'no tremor found')} for subject {doc.get('subject')!r}, nothing to simulate")
     f0 = float(doc["frequency_hz"])
-    rate_hz = doc.get("modulation_hz")
+    modulation_hz = float(doc.get("modulation_hz") or 0.0)
+    depth = float(doc.get("modulation_depth") or 0.0) if modulation_hz > 0 else 0.0
     rate = WristRate(str((doc.get("sensor") or {}).get("segment") or "wrist"), float(doc["amplitude_deg_s"]["mean"]),
                      doc.get("harmonic_ratio_rate"))  # fmt: skip
-    return PatientTremor(str(doc.get("subject")), tuple(axes.split("-")) if axes else (), f0,
-                         float(doc.get("harmonic_hz") or 2 * f0), DEFAULT_HARMONIC_RATIO, {},
-                         float(doc.get("modulation_depth") or 0.0) if rate_hz else 0.0, float(rate_hz or 0.0), rate)  # fmt: skip
+    return PatientTremor(subject=str(doc.get("subject")), axes=tuple(axes.split("-")) if axes else (), frequency_hz=f0,
+                         harmonic_hz=float(doc.get("harmonic_hz") or 2 * f0), harmonic_ratio=DEFAULT_HARMONIC_RATIO,
+                         torque_nm={}, modulation_depth=depth, modulation_hz=modulation_hz, wrist=rate)  # fmt: skip
 
 
 def load_patient_tremor(config: TremorConfig) -> PatientTremor | None:
