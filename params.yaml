@@ -102,7 +102,6 @@ sim:
     assignment: random
     max_deviation_deg: 360.0
     slow_torque_hz: 1.0
-    drift: torque
     action: force
     allocation_iterations: 30
     axis_balance: 1.0
@@ -111,8 +110,20 @@ sim:
     residual_tremor_ref: 0.0
     observation: {mode: paper, force_history: 3, tremor_history: 6, pose_history: 2, sensor_history: 4,
       angle_noise_deg: 0.5, rate_noise: 0.02, slow_torque: true}
-    reward: {w_axis: 0.5, w_torque: 0.9, w_force: 0.25, w_smooth: 0.05, w_unwanted: 1.0, torque_eps: 0.05,
-      unwanted_scale: 0.25, w_drift: 1.0, drift_scale_deg: 2.0}
+    reward:
+      form: relative
+      relative:
+        w_suppression: 1.0
+        suppression_clip: 3.0
+        band_hz: [3.0, 13.0]
+        w_drift: 1.0
+        drift_scale_deg: 30.0
+        w_unwanted: 0.0
+        w_force: 0.05
+        w_smooth: 0.05
+      paper: {w_axis: 0.5, w_torque: 0.9, w_force: 0.25, w_smooth: 0.05, w_unwanted: 1.0, torque_eps: 0.05,
+        unwanted_scale: 0.25, w_drift: 1.0, drift_scale_deg: 2.0}
+      drift: torque
   dt: 0.025
   body: {mass: 81.5, hand_length: 0.19}
   anatomy:

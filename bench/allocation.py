@@ -24,15 +24,25 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 from bench.env import _references  # noqa: E402
-from bench.reward import episode_rows  # noqa: E402
 from pipeline.config import compose, load_params  # noqa: E402
 from pipeline.evaluate.config import EvaluateConfig  # noqa: E402
+from pipeline.evaluate.episode import episode_metrics  # noqa: E402
+from pipeline.evaluate.rollout import make_env, run_round  # noqa: E402
 from pipeline.evaluate.run import sim_for  # noqa: E402
+from pipeline.sim.baselines import make_controller  # noqa: E402
 from pipeline.sim.env_config import sim_parts  # noqa: E402
 from pipeline.study.config import all_cases  # noqa: E402
 
 BALANCES = (0.0, 0.5, 1.0)
 CONTROLLERS = ("oracle", "predictive", "classical")
+
+
+def episode_rows(refs, sim, case: str, name: str, cfg: EvaluateConfig, seeds: int) -> list[dict]:
+    """The evaluation's metrics of every episode of baseline ``name``: ``seeds`` rounds of one per recording."""
+    env = make_env(refs, sim, case, cfg)
+    ctrl = make_controller(name, env)
+    return [episode_metrics(ep, cfg) for s in range(seeds)
+            for ep in run_round(env, ctrl, cfg.seed + s, name, case, s, refs)]
 
 
 def per_axis(refs, sim, case: str, name: str, cfg: EvaluateConfig, seeds: int) -> tuple[dict[str, float], float]:

@@ -40,8 +40,14 @@ AXES = ("SFE", "SAA", "SEIR", "EFE")
 BAND_HZ = (3.0, 13.0)
 
 
-def _references():
+def _references(params: dict | None = None):
+    """The reference recordings: with ``params``, those of ``train.subjects`` (the evaluation's
+    episodes) where they exist; else every one of ``processed/reference``; else the synthetic fixture."""
     processed = Path("processed/reference")
+    subjects = (params or {}).get("train", {}).get("subjects") or []
+    files = [processed / f"{s}.parquet" for s in subjects]
+    if files and all(f.exists() for f in files):
+        return load_references(files), ", ".join(map(str, files))
     if sorted(processed.glob("*.parquet")):
         return load_references(processed), str(processed)
     tmp = tempfile.mkdtemp(prefix="bench_env_")

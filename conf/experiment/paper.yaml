@@ -17,8 +17,10 @@ train:
   device: auto            # a GPU when present
 sim:
   env:
-    reward:               # the paper's weights (eq. 12)
-      w_force: 0.05
-      w_unwanted: 0.5
-      unwanted_scale: 2.5
-      w_drift: 0.0        # no drift term in the paper
+    reward:               # the paper's reward form and weights (eq. 12)
+      form: paper
+      paper:
+        w_force: 0.05
+        w_unwanted: 0.5
+        unwanted_scale: 2.5
+        w_drift: 0.0      # no drift term in the paper

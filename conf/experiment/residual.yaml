@@ -15,6 +15,8 @@ sim:
     residual: baseline
     residual_scale: 0.1
     residual_tremor_ref: 10.0
-    reward:
-      w_drift: 0.0
-      unwanted_scale: 2.5
+    reward:               # the paper form, as measured (docs/results.md)
+      form: paper
+      paper:
+        w_drift: 0.0
+        unwanted_scale: 2.5

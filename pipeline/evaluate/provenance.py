@@ -20,10 +20,10 @@ IGNORED_PREFIXES = ("hydra.",)
 class Provenance:
     layout: str  # sim.exo.name: the actuator layout
     observation: str  # sim.env.observation.mode, or the study's modes where only the study trains
-    action: str  # sim.env.action and the reward's sim.env.drift
+    action: str  # sim.env.action (and the residual, where there is one)
     agent: str  # the conf/agent preset the agent settings equal, or the closest one and how many differ
     budget: str  # training steps per seed, environment copies, evaluation episodes
-    reward: dict[str, Any]  # sim.env.reward
+    reward: dict[str, Any]  # the weights of sim.env.reward's form, with the form
     seeds: list[int]  # train.seeds
     revision: str  # git revision of the code ("unknown" outside a git checkout)
     differences: list[tuple[str, Any, Any]]  # (dotted key, this run's value, experiment=paper's value)
@@ -90,7 +90,7 @@ def describe(params: Mapping[str, Any], root: Path = Path("."), conf_dir: Path =
     return Provenance(
         layout=str(sim.get("exo", {}).get("name", "?")),
         observation=observation,
-        action=(f"{env.get('action', 'force')} actions, {env.get('drift', 'torque')} drift"
+        action=(f"{env.get('action', 'force')} actions"
                 + ("" if env.get("residual", "none") == "none"
                    else f", a residual on {_RESIDUAL.get(env['residual'], env['residual'])} "
                         f"(scale {env.get('residual_scale')}"
@@ -98,11 +98,20 @@ def describe(params: Mapping[str, Any], root: Path = Path("."), conf_dir: Path =
                            if env.get("residual_tremor_ref", 0) > 0 else "") + ")")),
         agent=agent_preset(params.get("agent", {}), conf_dir),
         budget=budget,
-        reward=dict(sim.get("env", {}).get("reward", {})),
+        reward=_reward_settings(env.get("reward", {})),
         seeds=list(train.get("seeds", [])),
         revision=git_revision(root),
         differences=differences(params, compose(["experiment=paper"], conf_dir)),
     )
+
+
+def _reward_settings(reward: Mapping[str, Any]) -> dict[str, Any]:
+    """The reward's form and that form's settings (the paper form's with its drift)."""
+    form = reward.get("form", "relative")
+    settings = dict(reward.get(form, {}))
+    if form == "paper":
+        settings["drift"] = reward.get("drift", "torque")
+    return {"form": form, **settings}
 
 
 def _value(v: Any, limit: int = 48) -> str:
@@ -120,7 +129,7 @@ def markdown_lines(p: Provenance) -> list[str]:
         f"- actuator layout: **{p.layout}**; observation: **{p.observation}**; {p.action}; agent: **{p.agent}**",
         f"- budget: {p.budget}",
         f"- training seeds: {p.seeds}",
-        f"- reward weights: {reward}",
+        f"- reward: {reward}",
         f"- code revision: `{p.revision}`",
         "",
         f"Settings that differ from `experiment=paper` ({len(p.differences)}):",

@@ -26,7 +26,6 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 
 from pipeline.arm import N_JOINTS
-from pipeline.sim.reward import TERMS
 from pipeline.sim.vector_env import TremorExoVectorEnv, make_vector_env
 
 DEFAULT_REFERENCES = Path("processed/reference")
@@ -91,7 +90,7 @@ class TremorExoEnv(gym.Env):
             **self._per_episode(),
             "tremor_mask": self._mask.copy(),
             "step": p.step.item(),
-            "reward_terms": dict(zip(TERMS, s.terms[0].tolist())),
+            "reward_terms": dict(zip(self.core.reward_fn.terms, s.terms[0].tolist())),
         }
         return s.obs[0], s.reward.item(), p.terminated.item(), p.truncated.item(), info
 

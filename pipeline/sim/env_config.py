@@ -3,7 +3,7 @@
 ``sim_parts(params["sim"])`` validates the section once and returns ``SimParts(env, physics)``:
 ``env`` is conf/sim/env/default.yaml as an ``EnvConfig``, ``physics`` the rest of ``sim`` as a
 ``pipeline.sim.physics.PhysicsConfig``. Where each option acts: ``assignment`` and the seeding in
-``pipeline.sim.vector_env``; ``drift`` and ``reward`` in ``pipeline.sim.reward``; ``observation``
+``pipeline.sim.vector_env``; ``reward`` in ``pipeline.sim.reward``; ``observation``
 and ``slow_torque_hz`` in ``pipeline.sim.observation`` and ``pipeline.sim.plant``; ``action``,
 ``allocation_iterations``, ``axis_balance`` and ``residual*`` in ``pipeline.sim.actions``.
 """
@@ -24,7 +24,6 @@ from pipeline.sim.tremor import axis_mask
 
 ASSIGNMENTS = ("random", "cyclic", "fixed")
 ACTIONS = ("force", "torque")
-DRIFTS = ("torque", "deviation")
 RESIDUAL_BASES = ("none", *OBSERVATION_NEEDED, "baseline")  # baseline: the observation mode's own
 _MODE_BASELINE = {mode: name for name, mode in OBSERVATION_NEEDED.items()}
 
@@ -37,7 +36,6 @@ class EnvConfig:
     assignment: str = "random"  # random | cyclic | fixed (pipeline.sim.vector_env)
     max_deviation_deg: float = 360.0  # |q| beyond this (or non-finite) ends the episode as terminated: a guard
     slow_torque_hz: float = 1.0  # cutoff of the low-passed exoskeleton torque (reward drift, obs slow_torque)
-    drift: str = "torque"  # the reward's drift: torque (d = K⁻¹·s) | deviation (d = v, the slow deviation; pipeline.sim.reward)
     action: str = "force"  # force: cable forces (the paper's) | torque: joint torques, allocated (pipeline.sim.actions)
     allocation_iterations: int = 30  # projected-gradient iterations of the torque action's allocation
     axis_balance: float = 1.0  # γ: the allocation weighs tremor axis i's squared residual by (τ_ref/τ_max,i)^(2γ)
@@ -53,8 +51,6 @@ class EnvConfig:
         axis_mask(self.tremor_axes)
         if self.slow_torque_hz <= 0:
             raise ValueError("env.slow_torque_hz must be > 0")
-        if self.drift not in DRIFTS:
-            raise ValueError(f"env.drift must be one of {DRIFTS}, got {self.drift!r}")
         if self.action not in ACTIONS:
             raise ValueError(f"env.action must be one of {ACTIONS}, got {self.action!r}")
         if self.allocation_iterations < 1:

@@ -175,6 +175,20 @@ class Plant:
         return PlantStep(tau_t, tau_exo, state, q_ref, f, lengths, joints, row, np.subtract(k, self._one_step),
                          terminated, truncated)
 
+    def free_deviation(self, ids: np.ndarray) -> np.ndarray:
+        """[len(ids), T_max, 7] rad: the twin's deviation after each step of the current episodes of
+        envs ``ids`` (zero force; the rows past an episode's ``last`` steps are not meaningful). The
+        twin does not depend on the actions, so its whole episode is known at the reset."""
+        phi = self.dynamics.phi[ids]
+        ad_t, bd_t = phi[:, :, :14].transpose(0, 2, 1), phi[:, :, 14:].transpose(0, 2, 1)  # row-vector form
+        tremor = self.tremor_seq[ids]
+        x = np.zeros((len(ids), 1, 14))
+        out = np.empty((len(ids), self.max_len, N_JOINTS))
+        for t in range(self.max_len):
+            x = np.matmul(x, ad_t) + np.matmul(tremor[:, t : t + 1], bd_t)
+            out[:, t] = x[:, 0, :N_JOINTS]
+        return out
+
     def arm_state(self, ids: np.ndarray) -> np.ndarray:
         """[len(ids), 14] (q rad, q̇ rad/s): the arm's deviation state of envs ``ids`` at the current step."""
         return self._z[ids, 0, :14]

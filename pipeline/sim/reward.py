@@ -1,224 +1,183 @@
-"""The reward: the paper's five terms and weights (Endrei et al. 2025 §2.2.3, eq. 12–17), repaired, and a drift term.
+"""The reward: each case measured against its own tremor (ours, the default), or the paper's form.
 
-``r = 0.5·r_axis + 0.9·r_torque + 0.05·r_force + 0.05·r_smooth + 0.5·r_unwanted (+ w_drift·r_drift)``, batched over N
-environments. Inputs per step: tremor torque τ_t and exoskeleton torque τ_x [N, 7] (N·m, joint
-order ``pipeline.arm.JOINTS``), the tremor-axis mask [N, 7], the delivered forces F of this step
-and the two before [N, 7] (N), the actuator limits F_max [7] (N), and the estimated slow deviation
-d [N, 7] (rad, r_drift). The residual on an axis is
-τ_r = τ_t + τ_x. With ``A`` the tremor axes (n_A = |A| ≥ 1) and ``U`` the others:
+``sim.env.reward.form`` chooses:
 
-| term | here | paper | why we depart |
-| --- | --- | --- | --- |
-| r_axis | (1/n_A)·#{i∈A : abs(τ_r,i) < abs(τ_t,i)} ∈ [0, 1] | eq. 13: w_a·n_a, n_a = number of axes *with tremor* | the paper's term is a constant: it pays for nothing. Ours counts axes whose torque is actually reduced; zero force earns 0 |
-| r_torque | (exp(−ρ) − e⁻¹)/(1 − e⁻¹), ρ = mean_A (abs(τ_r,i) + ε_i)/(abs(τ_t,i) + ε_i) | eq. 14: exp(−ρ) with ε = 0 | eq. 14 pays e⁻¹ ≈ 0.37 for zero force and divides by zero where the tremor crosses 0. Ours: exactly 0 for zero force, → 1 for full cancellation of a large tremor, < 0 (≥ −0.58) for making it worse (also torque added where the tremor is near 0); ε_i = ``torque_eps``·max tremor torque_i |
-| r_force | exp(−ΣF/(F_e + F_s)) − 1 ∈ (−1, 0] | eq. 15: exp(−ΣF/(F_e+F_s)) | shifted by −1 so that zero force is 0, not a pay-out; same gradient |
-| r_smooth | −mean_i ((F_i − 2F_i⁻¹ + F_i⁻²)/(2·F_max,i))² ∈ [−1, 0] | eq. 16: +(1/(N·(F_e+F_s)/2))·Σ(jerk)², added with + | eq. 16 *rewards* jerk (a positive sum added to the reward) and mixes N² with N. Ours penalises the normalised second difference of the force (jerk at fixed dt): smoother is better, 0 is the best |
-| r_unwanted | exp(−Σ_U abs(τ_x,i)/s_u) − 1 ∈ (−1, 0] | eq. 17: exp(−Σ_U r_i/((F_e+F_s)/2)) | eq. 17 divides N·m by N and pays 1 for doing nothing; ours uses a torque scale s_u = ``unwanted_scale`` N·m and is 0 for no interference |
-| r_drift | exp(−Σ_j (d_j/d_0)²) − 1 ∈ (−1, 0], d = K⁻¹·s | none | the paper's terms pay only per-step cancellation; cables pull only, so cancelling a large tremor saturates asymmetrically and leaves a slow (DC) torque that drags the arm off its voluntary path (EFE K ≈ 8.7 N·m/rad, FPS K ≈ 0.76). s is the exoskeleton torque low-passed by the environment (first order, ``slow_torque_hz``, observed as the ``slow_torque`` block, so the term is Markov in the observation), K the nominal stiffness, d the static deviation s would hold (rad); d_0 = ``drift_scale_deg``. 0 without force |
+- ``relative`` (``RelativeReward``, the default): the quantities the evaluation scores
+  (docs/metrics.md), per step, each against the free twin of the same episode: the same arm, the
+  same tremor, no exoskeleton. With A the case's tremor axes (n_A = |A| ≥ 1) and U the others,
 
-r_drift is ours (weight 0 in ``RewardConfig.paper()``). F_e, F_s: the elbow and shoulder actuator limits (the largest of each), as in the paper. Every term
-is 0 when the exoskeleton does nothing, so a zero-force policy earns a return of exactly 0 and
-anything above 0 is suppression paid for by effort, jerk and interference. The paper also weights
-r_axis twice (w_a inside eq. 13 and in eq. 12); we weight it once. Forces before the episode's
-first step are zero (the device starts relaxed).
+  | term | per step | why |
+  | --- | --- | --- |
+  | suppression | mean_A max(1 − y_i²/σ_i², −c) | y: the arm's deviation band-passed to the tremor band (causal 2nd-order Butterworth, ``band_hz``), rad; σ_i²: the mean square of the same filter's output on the free twin over the whole episode. The episode mean of 1 − y²/σ² is the tremor-band power removed on axis i, as the evaluation's ``power_reduction_pct`` (a causal filter in place of Welch's spectrum), with the coupling of the arm's joints included: a torque that cancels on one axis and shakes another through the coupled inertia is not paid for. c (``suppression_clip``) bounds a step's amplification (y² ≥ (1 + c)σ²) |
+  | drift | −Σ_j (v_j/d_0)² | v: the arm's deviation low-passed (first order, ``sim.env.slow_torque_hz``), the slow departure from the voluntary path that the evaluation's ``voluntary_deviation_deg`` measures below 2 Hz; d_0 = ``drift_scale_deg`` |
+  | unwanted | −Σ_U τ_x,j² / mean_A σ_τ,i² | exoskeleton torque on the axes without tremor, against the case's mean-square tremor torque σ_τ² (off by default: its effect on the tremor axes is in the suppression term, its slow effect in the drift term) |
+  | force | −mean_k F_k/F_max,k | effort |
+  | smooth | −mean_k ((F_k − 2F_k⁻¹ + F_k⁻²)/(2 F_max,k))² | the force's second difference (jerk at fixed dt) |
 
-``EnvReward`` wires the reward into the environment's step (a ``pipeline.sim.plant.PlantStep``): its
-F_e and F_s are the limits of the cables attached on the forearm and of the others, and it chooses d
-by ``sim.env.drift``: ``torque`` — d = K⁻¹·s, the static deviation the low-passed exoskeleton
-torque would hold (what the exoskeleton's torque alone implies, leaking a fifth of a 5 Hz
-cancelling torque through the 1 Hz low-pass); ``deviation`` (ours) — v ← α·v + (1 − α)·q, the arm's
-deviation from its voluntary path low-passed by the same filter (0 at reset), the quantity the
-evaluation's voluntary deviation measures: the term then pays no penalty for a cancellation that
-holds the arm on its path, and zero force pays for the free arm's own slow deviation (a return
-below 0). The observation's ``slow_torque`` block holds K⁻¹·s in either case.
+  Zero force earns 0 on every term but drift (the free arm's own slow deviation), over any episode:
+  the suppression term's episode mean is then exactly 0. Every case and every axis is measured in
+  units of its own tremor, so one set of weights serves the 15 cases (``make bench-reward`` audits
+  it: oracle > classical > none on every case). The reward uses what no device observes (the arm's
+  true deviation, the twin): it is the simulator's judgement, not the controller's input.
+
+- ``paper`` (``pipeline.sim.reward_paper``): the paper's five terms (eq. 12–17), repaired, and an
+  optional drift term; ``experiment=paper`` uses it with the paper's weights.
+
+``EnvReward`` wires either form into the environment's step (``pipeline.sim.plant.PlantStep``): it
+keeps the force history of the smoothness term and v, and, at a reset, measures the free twin's
+tremor over the new episodes (``Plant.free_deviation``).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
+from scipy.signal import butter, sosfilt
 
 from pipeline.arm import N_JOINTS
 from pipeline.sim.kinematics import FOREARM_BODIES
+from pipeline.sim.reward_paper import TERMS as PAPER_TERMS
+from pipeline.sim.reward_paper import PaperReward, PaperRewardConfig
 
 if TYPE_CHECKING:
     from pipeline.sim.exo import CableExo
-    from pipeline.sim.plant import PlantStep
+    from pipeline.sim.plant import Plant, PlantStep
 
-# The order of ``compute``'s rows: the exp-shaped terms last and side by side (one exp for all of them).
-TERMS: tuple[str, ...] = ("axis", "smooth", "torque", "force", "unwanted", "drift")
-_N_ROWS = len(TERMS)
-_EXP_TERMS = slice(2, _N_ROWS)
-_E_INV = float(np.exp(-1.0))
-_TORQUE_GAIN = 1.0 / (1.0 - _E_INV)
+FORMS = ("relative", "paper")
+DRIFTS = ("torque", "deviation")
+RELATIVE_TERMS: tuple[str, ...] = ("suppression", "drift", "unwanted", "force", "smooth")
+
+
+@dataclass
+class RelativeRewardConfig:
+    """Weights and scales of the ``relative`` form (module table)."""
+
+    w_suppression: float = 1.0
+    suppression_clip: float = 3.0  # c: a step's suppression on an axis is at least −c
+    band_hz: list[float] = field(default_factory=lambda: [3.0, 13.0])  # the tremor band of y (Hz)
+    w_drift: float = 1.0
+    drift_scale_deg: float = 30.0  # d_0, deg: Σ_j (v_j/d_0)² costs w_drift
+    w_unwanted: float = 0.0
+    w_force: float = 0.05
+    w_smooth: float = 0.05
+
+    def __post_init__(self) -> None:
+        if self.suppression_clip <= 0 or self.drift_scale_deg <= 0:
+            raise ValueError("reward.relative.suppression_clip and drift_scale_deg must be > 0")
+        if len(self.band_hz) != 2 or not 0 < self.band_hz[0] < self.band_hz[1]:
+            raise ValueError(f"reward.relative.band_hz must be [low, high] Hz with 0 < low < high, got {self.band_hz}")
 
 
 @dataclass
 class RewardConfig:
-    """Weights of the six terms and the normalisers that keep each bounded.
+    """``sim.env.reward``: the form and each form's settings."""
 
-    Defaults depart from the paper's weights (``RewardConfig.paper()``: 0.05 force, 0.5 unwanted,
-    s_u 2.5 N·m): force 0.25, unwanted 1.0 with s_u = 0.25 N·m. Measured on the default budget
-    (EFE, test ranges): the paper's weights let TD7 pull the shoulder cables for nothing (0.26 N·m
-    off-axis torque, 4.5° slow SAA deviation); these cut that to the oracle's 0.016 N·m and the
-    worst-joint slow deviation to ≈ 2.4° at 73–74 % tremor-band power removal (2 seeds).
-    """
-
-    w_axis: float = 0.5
-    w_torque: float = 0.9
-    w_force: float = 0.25
-    w_smooth: float = 0.05
-    w_unwanted: float = 1.0
-    torque_eps: float = 0.05  # ε_i of r_torque as a fraction of axis i's maximum tremor torque
-    unwanted_scale: float = 0.25  # s_u, N·m of torque on non-tremor axes that costs 1 − e⁻¹ of w_unwanted
-    w_drift: float = 1.0
-    drift_scale_deg: float = 2.0  # d_0, deg of estimated slow deviation K⁻¹·s that costs 1 − e⁻¹ of w_drift
-
-    @classmethod
-    def paper(cls) -> "RewardConfig":
-        """The paper's weights (eq. 12), with this module's bounded terms (no drift term)."""
-        return cls(w_force=0.05, w_unwanted=0.5, unwanted_scale=2.5, w_drift=0.0)
+    form: str = "relative"  # relative (ours) | paper (eq. 12–17, repaired)
+    relative: RelativeRewardConfig = field(default_factory=RelativeRewardConfig)
+    paper: PaperRewardConfig = field(default_factory=PaperRewardConfig)
+    drift: str = "torque"  # the paper form's drift d: torque (K⁻¹·s) | deviation (v, the low-passed deviation)
 
     def __post_init__(self) -> None:
-        if self.torque_eps <= 0 or self.unwanted_scale <= 0 or self.drift_scale_deg <= 0:
-            raise ValueError("reward.torque_eps, reward.unwanted_scale and reward.drift_scale_deg must be > 0")
+        if self.form not in FORMS:
+            raise ValueError(f"reward.form must be one of {FORMS}, got {self.form!r}")
+        if self.drift not in DRIFTS:
+            raise ValueError(f"reward.drift must be one of {DRIFTS}, got {self.drift!r}")
+
+    @classmethod
+    def paper_form(cls) -> "RewardConfig":
+        """The paper's reward as written (its weights, no drift term)."""
+        return cls(form="paper", paper=PaperRewardConfig.paper())
+
+    @property
+    def terms(self) -> tuple[str, ...]:
+        """The names of the unweighted terms, in the order of ``EnvReward.step``'s columns."""
+        return RELATIVE_TERMS if self.form == "relative" else PAPER_TERMS
 
 
-class Reward:
-    """Batched reward: ``reward(...) -> (r [N], {term: [N]})`` (unweighted terms; see module table).
+class RelativeReward:
+    """The ``relative`` form for N envs (module table); its state is each env's band-pass filter
+    and its episode's scales."""
 
-    ``compute(...) -> (r [N], terms [N, 6])`` is the same without the dict (the environment's step).
-    ``drift`` [N, 7] is the estimated slow deviation d = K⁻¹·s (rad) of each env (None: zero, the
-    drift term is then 0).
-    """
-
-    def __init__(self, config: RewardConfig, f_max: np.ndarray, max_tremor_torque: np.ndarray, f_elbow: float, f_shoulder: float):
+    def __init__(self, config: RelativeRewardConfig, n: int, dt: float, f_max: np.ndarray, tremor_mask: np.ndarray):
         self.config = config
-        self.weights = np.array([getattr(config, f"w_{t}") for t in TERMS])
-        self.eps = config.torque_eps * np.asarray(max_tremor_torque, dtype=float)  # [7] N·m
-        self.inv_jerk_scale = 1.0 / (2.0 * np.asarray(f_max, dtype=float))  # [7] 1/N
-        self.inv_force_scale = 1.0 / (f_elbow + f_shoulder)
-        self.inv_unwanted = 1.0 / config.unwanted_scale
-        self.inv_drift2 = 1.0 / np.deg2rad(config.drift_scale_deg) ** 2  # 1/rad²
-        self._mask = None
-        self._work: _Work | None = None  # per-step work arrays, sized for the last N
+        self.sos = butter(2, list(config.band_hz), btype="bandpass", fs=1.0 / dt, output="sos")  # [2, 6]
+        self.state = np.zeros((len(self.sos), 2, n, N_JOINTS))  # direct form II transposed, per section
+        self.sigma2 = np.ones((n, N_JOINTS))  # rad², the free twin's band-passed mean square
+        self.torque2 = np.ones(n)  # N·m², the case's mean-square tremor torque
+        self.mask = np.asarray(tremor_mask, dtype=float)
+        self.axis_weight = self.mask / max(self.mask.sum(), 1.0)
+        self.inv_f_max = 1.0 / np.asarray(f_max, dtype=float)
+        self.inv_d0_2 = 1.0 / np.deg2rad(config.drift_scale_deg) ** 2
+        self.weights = np.array([getattr(config, f"w_{t}") for t in RELATIVE_TERMS])
 
-    def _weights_for(self, mask: np.ndarray) -> np.ndarray:
-        """[..., 6, 7] per-axis weights of the six sums in ``TERMS`` order (normalisers and signs folded in)."""
-        m = mask.astype(float)
-        inv_n = 1.0 / np.maximum(m.sum(axis=-1, keepdims=True), 1.0)
-        w = np.empty(mask.shape[:-1] + (_N_ROWS, mask.shape[-1]))
-        w[..., 0, :] = m * inv_n  # share of tremor axes reduced
-        w[..., 1, :] = -(self.inv_jerk_scale**2) / mask.shape[-1]  # −mean normalised jerk²
-        w[..., 2, :] = -m * inv_n  # −ρ
-        w[..., 3, :] = -self.inv_force_scale  # −ΣF/(F_e + F_s)
-        w[..., 4, :] = (m - 1.0) * self.inv_unwanted  # −Σ_U abs(τ_x)/s_u
-        w[..., 5, :] = -self.inv_drift2  # −Σ (d/d_0)²
-        return w
+    def reset(self, ids: np.ndarray, free_deviation: np.ndarray, tremor: np.ndarray, steps: np.ndarray) -> None:
+        """Scales of new episodes in envs ``ids``: the twin's deviation [n, T, 7] rad and the tremor
+        torque [n, T, 7] N·m over their ``steps`` [n] steps."""
+        self.state[:, :, ids] = 0.0
+        y = sosfilt(self.sos, free_deviation, axis=1)
+        on = self.mask.astype(bool)
+        for j, i in enumerate(ids):
+            t = int(steps[j])
+            self.sigma2[i] = np.maximum((y[j, :t] ** 2).mean(axis=0), 1e-18)
+            self.torque2[i] = max(float((tremor[j, :t, on] ** 2).mean()), 1e-12)
 
-    def __call__(
-        self,
-        tau_tremor: np.ndarray,
-        tau_exo: np.ndarray,
-        mask: np.ndarray,
-        forces: np.ndarray,
-        forces_prev: np.ndarray,
-        forces_prev2: np.ndarray,
-        drift: np.ndarray | None = None,
-    ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        """Reward [N] and the unweighted terms {name: [N]} for one step of N envs (module table).
+    def _band(self, x: np.ndarray) -> np.ndarray:
+        """One sample of the causal band-pass for every env (advances its state)."""
+        for s, (b0, b1, b2, _, a1, a2) in enumerate(self.sos):
+            z0, z1 = self.state[s]
+            y = b0 * x + z0
+            self.state[s, 0] = b1 * x - a1 * y + z1
+            self.state[s, 1] = b2 * x - a2 * y
+            x = y
+        return x
 
-        ``mask`` [7] or [N, 7] bool tremor axes (its weights are cached while the same array is passed).
-        """
-        reward, terms = self.compute(tau_tremor, tau_exo, mask, forces, forces_prev, forces_prev2, drift)
-        return reward, dict(zip(TERMS, terms.T))
-
-    def compute(
-        self,
-        tau_tremor: np.ndarray,
-        tau_exo: np.ndarray,
-        mask: np.ndarray,
-        forces: np.ndarray,
-        forces_prev: np.ndarray,
-        forces_prev2: np.ndarray,
-        drift: np.ndarray | None = None,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """As ``__call__``, with the terms as one fresh array [N, 6] (columns in ``TERMS`` order)."""
-        w = self._work
-        if mask is not self._mask or w is None or w.n != tau_tremor.shape[0]:
-            self._mask, self._w = mask, self._weights_for(mask)
-            w = self._work = _Work(tau_tremor.shape[0], self._w, self.eps)
-        abs_t, abs_r, jerk, rows = w.abs_t, w.abs_r, w.jerk, w.rows
-        np.abs(tau_tremor, out=abs_t)
-        np.abs(np.add(tau_tremor, tau_exo, out=abs_r), out=abs_r)
-        rows[0][...] = np.less(abs_r, abs_t, out=w.reduced)
-        np.subtract(forces, np.multiply(forces_prev, w.two, out=jerk), out=jerk)  # F − 2F⁻¹ + F⁻²
-        np.add(jerk, forces_prev2, out=jerk)
-        np.multiply(jerk, jerk, out=rows[1])
-        np.divide(np.add(abs_r, w.eps, out=abs_r), np.add(abs_t, w.eps, out=abs_t), out=rows[2])
-        rows[3][...] = forces
-        np.abs(tau_exo, out=rows[4])
-        if drift is None:
-            rows[5][...] = 0.0
-        else:
-            np.multiply(drift, drift, out=rows[5])
-        if w.block is not None:  # one mask for all envs: Σ_j weight[t, j]·row_t[j] as one matrix product
-            terms = w.per_axis_flat @ w.block  # [N, 6]
-        else:
-            terms = np.multiply(w.per_axis, w.weights, out=w.per_axis).sum(axis=2)
-        bounded = terms[:, _EXP_TERMS]  # (−ρ, −ΣF/(F_e+F_s), −Σ_U abs(τ_x)/s_u, −Σ(d/d_0)²) -> the exp-shaped terms
-        np.subtract(np.multiply(np.exp(bounded, out=bounded), w.gain, out=bounded), w.offset, out=bounded)
+    def compute(self, deviation: np.ndarray, slow: np.ndarray, exo_torque: np.ndarray, forces: np.ndarray,
+                forces_prev: np.ndarray, forces_prev2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(r [N], terms [N, 5] in ``RELATIVE_TERMS`` order) of one step: the arm's deviation and its
+        low-passed value v [N, 7] rad after it, the exoskeleton torque [N, 7] N·m, forces [N, n] N."""
+        y = self._band(deviation)
+        per_axis = np.maximum(1.0 - y * y / self.sigma2, -self.config.suppression_clip)
+        jerk = (forces - 2.0 * forces_prev + forces_prev2) * (0.5 * self.inv_f_max)
+        terms = np.stack([
+            per_axis @ self.axis_weight,
+            -(slow * slow).sum(axis=1) * self.inv_d0_2,
+            -((exo_torque * exo_torque) @ (1.0 - self.mask)) / self.torque2,
+            -(forces * self.inv_f_max).mean(axis=1),
+            -(jerk * jerk).mean(axis=1),
+        ], axis=1)
         return terms @ self.weights, terms
-
-    def __getstate__(self) -> dict:
-        return {**self.__dict__, "_mask": None, "_work": None}  # work arrays are views: rebuilt on use
-
-
-class _Work:
-    """Work arrays of ``Reward.compute`` for N envs, and its constants at the exact operand shapes
-    (numpy's per-call cost at small N is lowest without broadcasting or Python scalars)."""
-
-    def __init__(self, n: int, weights: np.ndarray, eps: np.ndarray):
-        j = weights.shape[-1]
-        self.n = n
-        self.per_axis = np.zeros((n, _N_ROWS, j))
-        self.rows = [self.per_axis[:, t] for t in range(_N_ROWS)]
-        self.per_axis_flat = self.per_axis.reshape(n, _N_ROWS * j)
-        self.weights = np.broadcast_to(weights, (n, _N_ROWS, j)).copy()
-        # [6·7, 6] block diagonal: column t holds weights[t] in rows 7t … 7t + 6 (a shared mask only)
-        eye = np.eye(_N_ROWS)[:, None, :]
-        self.block = None if weights.ndim > 2 else (weights[:, :, None] * eye).reshape(_N_ROWS * j, _N_ROWS)
-        self.eps = np.broadcast_to(eps, (n, j)).copy()
-        self.two = np.full((n, j), 2.0)
-        # exp-shaped terms: torque (exp(−ρ) − e⁻¹)/(1 − e⁻¹), force, unwanted and drift exp(·) − 1
-        self.gain = np.broadcast_to([_TORQUE_GAIN, 1.0, 1.0, 1.0], (n, 4)).copy()
-        self.offset = np.broadcast_to([_TORQUE_GAIN * _E_INV, 1.0, 1.0, 1.0], (n, 4)).copy()
-        self.abs_t, self.abs_r, self.jerk = np.zeros((n, j)), np.zeros((n, j)), np.zeros((n, j))
-        self.reduced = np.zeros((n, j), dtype=bool)
 
 
 class EnvReward:
-    """The reward of the environment's step for N envs: ``Reward`` fed by a ``PlantStep``, with the
-    force history of the jerk term and the drift estimate d of ``sim.env.drift`` (module docstring).
+    """The reward of the environment's step for N envs (module docstring).
 
-    ``step(p) -> (r [N], terms [N, 6])``; ``reset(ids)`` at the start of those envs' episodes (no
-    force before the first step, v = 0).
+    ``step(p) -> (r [N], terms [N, len(config.terms)])``; ``reset(ids)`` at the start of those envs'
+    episodes (no force before the first step, v = 0), after the plant's reset.
     """
 
-    def __init__(self, config: RewardConfig, drift: str, exo: CableExo, max_tremor_torque: np.ndarray,
-                 tremor_mask: np.ndarray, n: int, slow_alpha: float):
-        on_forearm = np.isin(exo.attachment_body, FOREARM_BODIES)
-        elbow, shoulder = exo.f_max[on_forearm], exo.f_max[~on_forearm]
-        self.fn = Reward(config, exo.f_max, max_tremor_torque, float(elbow.max()) if elbow.size else 0.0,
-                         float(shoulder.max()) if shoulder.size else 0.0)
-        self.tremor_mask = tremor_mask  # the same array every step: Reward caches its weights
+    def __init__(self, config: RewardConfig, exo: CableExo, max_tremor_torque: np.ndarray, tremor_mask: np.ndarray,
+                 n: int, slow_alpha: float, plant: Plant):
+        self.config, self.plant = config, plant
+        self.terms = config.terms
+        self.tremor_mask = tremor_mask  # the same array every step: PaperReward caches its weights
         self.forces_prev = np.zeros((n, exo.n_cables))  # delivered forces of the last two steps, N
         self.forces_prev2 = np.zeros((n, exo.n_cables))
         self.slow_alpha = slow_alpha
-        self.slow_deviation = np.zeros((n, N_JOINTS)) if drift == "deviation" else None  # v (rad)
+        relative = config.form == "relative"
+        self.slow_deviation = np.zeros((n, N_JOINTS)) if relative or config.drift == "deviation" else None  # v, rad
         self._x = np.zeros((n, N_JOINTS))
+        if relative:
+            self.relative = RelativeReward(config.relative, n, plant.dt, exo.f_max, tremor_mask)
+            self.paper = None
+        else:
+            on_forearm = np.isin(exo.attachment_body, FOREARM_BODIES)
+            elbow, shoulder = exo.f_max[on_forearm], exo.f_max[~on_forearm]
+            self.paper = PaperReward(config.paper, exo.f_max, max_tremor_torque,
+                                     float(elbow.max()) if elbow.size else 0.0,
+                                     float(shoulder.max()) if shoulder.size else 0.0)
+            self.relative = None
 
     def reset(self, ids: np.ndarray) -> None:
         # the last step's info["forces"] is forces_prev: not in place
@@ -227,15 +186,20 @@ class EnvReward:
         self.forces_prev2[ids] = 0.0
         if self.slow_deviation is not None:
             self.slow_deviation[ids] = 0.0
+        if self.relative is not None:
+            plant = self.plant
+            self.relative.reset(ids, plant.free_deviation(ids), plant.tremor_seq[ids], plant.last[ids])
 
     def step(self, p: PlantStep) -> tuple[np.ndarray, np.ndarray]:
-        drift = p.state[:, 0, 21:]  # d = K⁻¹·s (rad)
+        x = p.state[:, 0, :N_JOINTS]
         v = self.slow_deviation
         if v is not None:  # v ← α·v + (1 − α)·q
-            x = p.state[:, 0, :N_JOINTS]
             np.add(np.multiply(v, self.slow_alpha, out=v), np.multiply(x, 1.0 - self.slow_alpha, out=self._x), out=v)
-            drift = v
-        reward, terms = self.fn.compute(p.tremor_torque, p.exo_torque, self.tremor_mask, p.forces, self.forces_prev,
-                                        self.forces_prev2, drift)
+        if self.relative is not None:
+            reward, terms = self.relative.compute(x, v, p.exo_torque, p.forces, self.forces_prev, self.forces_prev2)
+        else:
+            drift = v if self.config.drift == "deviation" else p.state[:, 0, 21:]  # v, or d = K⁻¹·s (rad)
+            reward, terms = self.paper.compute(p.tremor_torque, p.exo_torque, self.tremor_mask, p.forces,
+                                               self.forces_prev, self.forces_prev2, drift)
         self.forces_prev2, self.forces_prev = self.forces_prev, p.forces
         return reward, terms

@@ -36,7 +36,7 @@ the step just taken (so the last step of an ended episode is fully reported):
 | hand_pos, hand_pos_free | [N, 3] m | hand centre of mass after the step, torso frame |
 | tremor_mask | [N, 7] bool | tremor axes |
 | group, reference_index, step, episode_index | [N] int | movement group, recording, step index k, episode counter |
-| reward_terms | {axis, torque, force, smooth, unwanted, drift: [N]} | unweighted terms (``pipeline.sim.reward``) |
+| reward_terms | {term: [N]} | unweighted terms of the reward's form: suppression, drift, unwanted, force, smooth (``relative``) or axis, smooth, torque, force, unwanted, drift (``paper``; ``pipeline.sim.reward``) |
 
 Every step returns new arrays (some are views of that step's own arrays) that later steps never
 modify, as gymnasium asks. ``reset`` returns the obs and q_ref, reference_index, group,
@@ -84,7 +84,7 @@ from pipeline.sim.observe import make_observation_mode
 from pipeline.sim.plant import Plant, PlantStep
 from pipeline.sim.randomisation import patient_ranges, sample_episode_params
 from pipeline.sim.references import Reference, load_references
-from pipeline.sim.reward import TERMS, EnvReward
+from pipeline.sim.reward import EnvReward
 from pipeline.sim.tremor import TremorGenerator, axis_mask, load_patient_tremor, resolve_case
 
 
@@ -93,7 +93,7 @@ class _Step(NamedTuple):
 
     obs: np.ndarray  # [N, dim] float32
     reward: np.ndarray  # [N]
-    terms: np.ndarray  # [N, 6] unweighted reward terms, ``reward.TERMS`` order
+    terms: np.ndarray  # [N, n_terms] unweighted reward terms, ``reward_fn.terms`` order
     physics: PlantStep  # torques, states of the arm and the twin, forces, kinematics, step, ends
 
 
@@ -150,8 +150,8 @@ class TremorExoVectorEnv(VectorEnv):
         self.plant = Plant(self.references, n, self.dt, self.exo, self.tremor, self.tremor_mask, self.nominal_anatomy,
                            cfg.slow_torque_hz, self.max_deviation)
         self.dynamics, self.slow_alpha, self.compliance = self.plant.dynamics, self.plant.slow_alpha, self.plant.compliance
-        self.reward_fn = EnvReward(cfg.reward, cfg.drift, self.exo, self.max_tremor_torque, self.tremor_mask, n,
-                                   self.slow_alpha)
+        self.reward_fn = EnvReward(cfg.reward, self.exo, self.max_tremor_torque, self.tremor_mask, n, self.slow_alpha,
+                                   self.plant)
         self.obs_buffer = ObservationBuffer(cfg.observation, n, self.exo.names)
         self.obs_mode = make_observation_mode(self.obs_buffer, self.plant, self.exo, self.max_tremor_torque)
         self._ref_group = np.array([r.group for r in self.references])
@@ -250,7 +250,7 @@ class TremorExoVectorEnv(VectorEnv):
             "hand_pos_free": p.joints[n:, 3],
             **self.episode_info(),
             "step": p.step,
-            "reward_terms": dict(zip(TERMS, s.terms.T)),
+            "reward_terms": dict(zip(self.reward_fn.terms, s.terms.T)),
         }
 
     # ---------------------------------------------------------------------------------- actions

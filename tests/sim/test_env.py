@@ -9,6 +9,7 @@ from gymnasium.utils.env_checker import check_env
 
 import pipeline.sim  # noqa: F401  (registers TremorExo-v0)
 from pipeline.sim.references import make_reference_parquet
+from pipeline.sim.reward import RELATIVE_TERMS
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +36,7 @@ def test_episode_follows_the_recording_to_its_end_and_reset_seed_repeats_it(ref_
             tremor.append(info["tremor_torque"])
             steps += 1
             done = term or trunc
-            assert isinstance(r, float) and set(info["reward_terms"]) == {"axis", "torque", "force", "smooth", "unwanted", "drift"}
+            assert isinstance(r, float) and set(info["reward_terms"]) == set(RELATIVE_TERMS)
         assert trunc and not term and steps == 29 and info["step"] == 28
         runs.append(np.array(tremor))
     np.testing.assert_array_equal(runs[0], runs[1])

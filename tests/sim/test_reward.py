@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline.sim.reward import TERMS, Reward, RewardConfig
+from pipeline.sim.reward_paper import TERMS, PaperReward as Reward, PaperRewardConfig as RewardConfig
 from pipeline.sim.tremor import MAX_TREMOR_TORQUE
 
 F_MAX = np.array([20.0, 20.0, 40.0, 40.0, 40.0, 40.0, 40.0])

@@ -16,6 +16,7 @@ import pipeline.sim  # noqa: E402, F401  (registers TremorExo-v0)
 from pipeline.sim.references import make_reference_parquet  # noqa: E402
 from pipeline.sim.sb3 import SB3VecEnv, split_info  # noqa: E402
 from pipeline.sim.vector_env import make_vector_env  # noqa: E402
+from pipeline.sim.reward import RELATIVE_TERMS
 
 STEPS = 29  # steps of an episode: recordings of 30 samples
 #: A small, quick SAC: a few hundred environment steps, gradient steps after the first 200.
@@ -65,7 +66,7 @@ def test_adapter_reports_sb3_step_semantics_and_seeds_the_batch(ref_path):
     for k in range(STEPS):
         obs, rewards, dones, infos = venv.step(actions)
         assert rewards.dtype == np.float32 and dones.shape == (2,) and len(infos) == 2
-        assert set(infos[0]["reward_terms"]) == {"axis", "torque", "force", "smooth", "unwanted", "drift"}
+        assert set(infos[0]["reward_terms"]) == set(RELATIVE_TERMS)
         assert dones.all() == (k == STEPS - 1) and ("terminal_observation" in infos[0]) == (k == STEPS - 1)
     assert all(i["TimeLimit.truncated"] for i in infos) and infos[1]["episode_index"] == 0
     assert not np.allclose(infos[0]["terminal_observation"], obs[0])  # obs is the next episode's first

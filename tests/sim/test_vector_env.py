@@ -11,6 +11,7 @@ from pipeline.sim.env_config import EnvConfig, SimParts, sim_parts
 from pipeline.sim.observation import ObservationConfig
 from pipeline.sim.references import load_references, make_reference_parquet
 from pipeline.sim.vector_env import make_vector_env
+from pipeline.sim.reward import RewardConfig
 
 EFE = 3
 
@@ -21,8 +22,8 @@ def refs(tmp_path_factory):
     return load_references([path])  # 4 recordings of 40 samples: 39-step episodes
 
 
-def _env(refs, n=4, mode="paper", **kw):
-    sim = {"env": {"observation": {"mode": mode}}}
+def _env(refs, n=4, mode="paper", reward=None, **kw):
+    sim = {"env": {"observation": {"mode": mode}, **({"reward": reward} if reward else {})}}
     return make_vector_env(refs, sim, n, **kw)
 
 
@@ -73,7 +74,8 @@ def test_zero_force_deviation_equals_the_twin_and_tremor_only_on_the_case_axes(r
         np.testing.assert_array_equal(info["hand_pos"], info["hand_pos_free"])
         assert np.all(info["tremor_torque"][:, [0, 2, 4, 5, 6]] == 0.0)
         assert np.all(info["tremor_mask"] == np.array([0, 1, 0, 1, 0, 0, 0], bool))
-        assert np.all(info["forces"] == 0.0) and np.all(info["reward_terms"]["torque"] == 0.0)
+        assert np.all(info["forces"] == 0.0)
+        assert all(np.all(info["reward_terms"][t] == 0.0) for t in ("unwanted", "force", "smooth"))
     assert np.abs(np.array([i["tremor_torque"][:, 1] for i in infos])).max() > 0
 
 
@@ -264,7 +266,7 @@ def test_slow_torque_block_is_the_low_passed_past_exo_torque(refs):
     from pipeline.sim.anatomy import K_NOMINAL
 
     for mode in ("paper", "sensor"):
-        env = _env(refs, n=2, mode=mode)
+        env = _env(refs, n=2, mode=mode, reward={"form": "paper"})  # the paper form's drift term reads the block
         names = env.observation_layout()
         assert [n for n in names if n.startswith("slow_torque")] == [f"slow_torque[t-1].{j}" for j in
                                                                        ("SFE", "SAA", "SEIR", "EFE", "FPS", "WFE", "WRUD")]
@@ -280,7 +282,7 @@ def test_slow_torque_block_is_the_low_passed_past_exo_torque(refs):
             expected = np.rad2deg(s @ np.linalg.inv(K_NOMINAL).T)
             np.testing.assert_allclose(view(obs), expected, rtol=1e-4, atol=1e-5)
             np.testing.assert_allclose(info["reward_terms"]["drift"],
-                                       np.exp(-np.sum((expected / env.config.reward.drift_scale_deg) ** 2, axis=1)) - 1,
+                                       np.exp(-np.sum((expected / env.config.reward.paper.drift_scale_deg) ** 2, axis=1)) - 1,
                                        rtol=1e-4)
     for _ in range(9):  # to the end of the 39-step episodes: autoreset starts the next one relaxed
         obs, _, _, truncated, info = env.step(np.ones((2, 7), np.float32))
@@ -311,15 +313,16 @@ def test_joint_torque_actions_are_allocated_to_the_cables_on_the_tremor_axes(ref
         EnvConfig(action="velocity")
 
 
-def test_deviation_drift_penalises_the_low_passed_deviation_and_observes_the_slow_torque(refs):
+def test_paper_form_deviation_drift_penalises_the_low_passed_deviation_and_observes_the_slow_torque(refs):
     a = np.random.default_rng(0).uniform(-1, 1, (12, 2, 7)).astype(np.float32)
     runs = {}
     for drift in ("torque", "deviation"):
         for mode in ("paper", "sensor"):
-            env = make_vector_env(refs, {"env": {"drift": drift, "observation": {"mode": mode}}}, 2, case="EFE")
+            env = make_vector_env(refs, {"env": {"reward": {"form": "paper", "drift": drift}, "observation": {"mode": mode}}},
+                                  2, case="EFE")
             obs, _ = env.reset(seed=4)
             v, rows = np.zeros((2, 7)), []
-            d0 = np.deg2rad(env.config.reward.drift_scale_deg)
+            d0 = np.deg2rad(env.config.reward.paper.drift_scale_deg)
             for step in a:
                 obs, _, _, _, info = env.step(step)
                 v = env.slow_alpha * v + (1.0 - env.slow_alpha) * info["deviation"]
@@ -334,8 +337,8 @@ def test_deviation_drift_penalises_the_low_passed_deviation_and_observes_the_slo
         for (_, _, dev_obs, v), (_, _, torque_obs, _) in zip(runs["deviation", mode], runs["torque", mode]):
             np.testing.assert_array_equal(dev_obs, torque_obs)
             assert np.abs(v).max() > 0
-    with pytest.raises(ValueError, match="env.drift must be one of"):
-        EnvConfig(drift="position")
+    with pytest.raises(ValueError, match="reward.drift must be one of"):
+        RewardConfig(drift="position")
 
 
 @pytest.mark.parametrize("base, mode", [("classical", "sensor"), ("predictive", "paper")])
