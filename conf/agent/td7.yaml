@@ -24,7 +24,11 @@ pink_beta: 1.0
 target_policy_noise: 0.2
 target_noise_clip: 0.5
 noise_decay: false              # paper: both noises decay linearly to 0 over the training budget
-start_steps: 25000              # random-action transitions before training
+start_steps: 25000              # random-action transitions before training (the teacher's, with train.teacher)
+bc_weight: 0.0                  # λ of the behaviour-cloning term λ·mean (π(s) − a_teacher)² (ours; needs train.teacher)
+bc_anneal_steps: 0              # transitions per seed over which λ falls linearly to bc_floor·λ (0: constant)
+bc_floor: 0.0
+demo_noise: 0.1                 # std of the noise on the teacher's actions while it acts (the warm-up)
 use_checkpoints: true
 checkpoint_reset_weight: 0.9
 steps_before_checkpointing: 750000

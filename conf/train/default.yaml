@@ -14,4 +14,6 @@ subjects: [virtual_01]  # empty: data.subjects (virtual_02, the tremor subject, 
 reference_dir: processed/reference
 ranges: train
 assignment: cyclic    # every seed's env i plays the same recordings: the seeds' update bursts coincide
+teacher: none         # none | oracle | classical | predictive | baseline: its actions label the replay (agent.bc_weight)
+teacher_drift_weight: 0.0  # the oracle teacher's slow-torque balance β
 generic_baseline: false  # also train the seeds on the generic tremor ranges (models/<case>/generic/; experiment=patient)

@@ -63,6 +63,12 @@ class TD7Config:
     noise_decay: bool = False  # decay both noises linearly to 0 over the training budget
     start_steps: int = 25_000  # uniform random actions (transitions) before training starts
 
+    # --- behaviour cloning of a teacher (TD3+BC's term, Fujimoto & Gu 2021; annealed) ---
+    bc_weight: float = 0.0  # λ: the actor loss adds λ·mean (π(s) − a_teacher(s))²; 0: no teacher's actions stored
+    bc_anneal_steps: int = 0  # transitions per member over which λ falls linearly to bc_floor·λ (0: constant)
+    bc_floor: float = 0.0  # the share of λ left after the anneal
+    demo_noise: float = 0.1  # std of the noise on a teacher's actions while it acts (the start_steps warm-up)
+
     # --- policy checkpoints (TD7 §5) ---
     use_checkpoints: bool = True
     checkpoint_reset_weight: float = 0.9  # best min return × this when the assessment grows
@@ -83,9 +89,12 @@ class TD7Config:
             if getattr(self, name) <= 0:
                 problems.append(f"{name} must be > 0, got {getattr(self, name)}")
         for name in ("weight_decay", "exploration_noise", "target_policy_noise", "target_noise_clip",
-                     "updates_per_transition", "start_steps", "lap_alpha"):
+                     "updates_per_transition", "start_steps", "lap_alpha", "bc_weight", "bc_anneal_steps",
+                     "demo_noise"):
             if getattr(self, name) < 0:
                 problems.append(f"{name} must be ≥ 0, got {getattr(self, name)}")
+        if not 0.0 <= self.bc_floor <= 1.0:
+            problems.append(f"bc_floor must be in [0, 1], got {self.bc_floor}")
         if not 0.0 <= self.discount < 1.0:
             problems.append(f"discount must be in [0, 1), got {self.discount}")
         if problems:

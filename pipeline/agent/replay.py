@@ -34,6 +34,7 @@ class Batch:
     reward: torch.Tensor  # [K, G·B, 1]
     next_obs: torch.Tensor  # [K, G·B, obs_dim]
     not_done: torch.Tensor  # [K, G·B, 1]: 0 where the episode terminated (not where it was truncated)
+    teacher: torch.Tensor | None = None  # [K, G·B, action_dim]: a teacher's action at obs (``teacher=True``)
 
 
 class LAPReplay:
@@ -41,7 +42,7 @@ class LAPReplay:
 
     def __init__(self, obs_dim: int, action_dim: int, n_groups: int, capacity: int, batch_per_group: int,
                  generators: Sequence[torch.Generator], alpha: float = 0.4, min_priority: float = 1.0,
-                 device: str | torch.device = "cpu"):
+                 device: str | torch.device = "cpu", teacher: bool = False):
         self.k, self.n_groups, self.capacity, self.batch_per_group = len(generators), n_groups, capacity, batch_per_group
         self.alpha, self.min_priority = alpha, min_priority
         self.device = torch.device(device)
@@ -53,6 +54,7 @@ class LAPReplay:
         self.reward = torch.empty(*shape, 1, **f32)
         self.next_obs = torch.empty(*shape, obs_dim, **f32)
         self.not_done = torch.empty(*shape, 1, **f32)
+        self.teacher = torch.empty(*shape, action_dim, **f32) if teacher else None
         self.priority = torch.zeros(*shape, **f32)
         self.max_priority = torch.ones(self.k, n_groups, **f32)
         self.ptr = np.zeros((self.k, n_groups), dtype=np.int64)
@@ -61,8 +63,9 @@ class LAPReplay:
         self._src: tuple[torch.Tensor, torch.Tensor] | None = None
         self._last: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
 
-    def add(self, group, obs, action, reward, next_obs, terminated) -> None:
-        """Append N transitions per member: ``group`` int [K, N], the rest ``[K, N, ...]``."""
+    def add(self, group, obs, action, reward, next_obs, terminated, teacher=None) -> None:
+        """Append N transitions per member: ``group`` int [K, N], the rest ``[K, N, ...]`` (``teacher``:
+        the teacher's actions, required where the buffer keeps them)."""
         group = np.asarray(group, dtype=np.int64).reshape(self.k, -1)
         if group.size and (group.min() < 0 or group.max() >= self.n_groups):
             raise ValueError(f"group index out of range [0, {self.n_groups}): {group}")
@@ -81,6 +84,10 @@ class LAPReplay:
         self.reward[ki, gi, si] = as_t(reward, 1)
         self.next_obs[ki, gi, si] = as_t(next_obs, -1)
         self.not_done[ki, gi, si] = 1.0 - as_t(terminated, 1)
+        if self.teacher is not None:
+            if teacher is None:
+                raise ValueError("this replay keeps a teacher's actions: add() needs them")
+            self.teacher[ki, gi, si] = as_t(teacher, -1)
         self.priority[ki, gi, si] = self.max_priority[ki, gi]
         self._src = None
 
@@ -118,7 +125,8 @@ class LAPReplay:
             rows = tuple(torch.where(keep, new, old) for new, old in zip(rows, self._last[1:]))
         self._last = (ki, *rows)
         return Batch(self.obs[ki, gi, si], self.action[ki, gi, si], self.reward[ki, gi, si],
-                     self.next_obs[ki, gi, si], self.not_done[ki, gi, si])
+                     self.next_obs[ki, gi, si], self.not_done[ki, gi, si],
+                     None if self.teacher is None else self.teacher[ki, gi, si])
 
     def update_priority(self, priority: torch.Tensor, mask: torch.Tensor | None = None) -> None:
         """Priorities ``[K, G·B]`` of the last ``sample()``'s rows, for the members where ``mask`` (bool [K])."""
@@ -145,12 +153,16 @@ class LAPReplay:
     # --- state ---
     _FIELDS = ("obs", "action", "reward", "next_obs", "not_done", "priority")
 
+    @property
+    def _fields(self) -> tuple[str, ...]:
+        return self._FIELDS + (("teacher",) if self.teacher is not None else ())
+
     def _member_state(self, k: int) -> dict[str, Any]:
         """Member ``k``'s buffer: pointers, sizes, max priorities and, per group, its filled slots only
         (a 1e6 buffer that holds 1e4 transitions is not written whole)."""
         last = None if self._last is None else tuple(t[k].cpu() for t in self._last[1:])
         return {"ptr": self.ptr[k].copy(), "size": self.size[k].copy(), "max_priority": self.max_priority[k].cpu().clone(),
-                "groups": [{f: getattr(self, f)[k, g, : self.size[k, g]].cpu().clone() for f in self._FIELDS}
+                "groups": [{f: getattr(self, f)[k, g, : self.size[k, g]].cpu().clone() for f in self._fields}
                            for g in range(self.n_groups)], "last": last}
 
     def state_dict(self) -> dict[str, Any]:

@@ -140,7 +140,10 @@ class TD7:
             capacity=cfg.group_capacity if per_group else cfg.buffer_size,
             batch_per_group=cfg.batch_per_group if per_group else cfg.batch_size,
             generators=self.generators, alpha=cfg.lap_alpha, min_priority=cfg.lap_min_priority, device=self.device,
+            teacher=cfg.bc_weight > 0,
         )
+        self.bc = LinearSchedule(cfg.bc_weight, cfg.bc_weight * (cfg.bc_floor if cfg.bc_anneal_steps else 1.0),
+                                 cfg.bc_anneal_steps)
         self.training_steps = np.zeros(k, dtype=np.int64)  # gradient updates done, per member
         self.env_steps = np.zeros(k, dtype=np.int64)  # transitions stored, per member
         f32 = dict(dtype=torch.float32, device=self.device)
@@ -156,6 +159,11 @@ class TD7:
     def noise_scale(self) -> np.ndarray:
         """Per member: decay factor of both noises (1 → 0 over the budget with noise_decay, else 1)."""
         return np.array([self.decay(int(s)) for s in self.env_steps])
+
+    @property
+    def bc_lambda(self) -> np.ndarray:
+        """Per member: the weight λ of the behaviour-cloning term at its transitions stored."""
+        return np.array([self.bc(int(s)) for s in self.env_steps])
 
     @property
     def exploration_std(self) -> np.ndarray:
@@ -181,9 +189,10 @@ class TD7:
             action = action + explore_noise
         return np.clip(action, -1.0, 1.0)
 
-    def store(self, group, obs, action, reward, next_obs, terminated) -> None:
-        """Add N transitions per member (``group`` int [K, N]); ``terminated`` only, not truncated."""
-        self.replay.add(group, obs, action, reward, next_obs, terminated)
+    def store(self, group, obs, action, reward, next_obs, terminated, teacher=None) -> None:
+        """Add N transitions per member (``group`` int [K, N]); ``terminated`` only, not truncated;
+        ``teacher`` [K, N, A]: a teacher's actions at ``obs`` (needed with ``cfg.bc_weight > 0``)."""
+        self.replay.add(group, obs, action, reward, next_obs, terminated, teacher)
         self.env_steps += np.asarray(group).reshape(self.k, -1).shape[1]
 
     # --- learning ---------------------------------------------------------------------------------
@@ -248,6 +257,9 @@ class TD7:
             action = stacked.actor(self.actor, b.obs, fixed_zs)
             q_pi = stacked.critic(self.critic, b.obs, action, stacked.encoder_zsa(self.fixed_encoder, fixed_zs, action), fixed_zs)
             actor_loss = -q_pi.mean(dim=(1, 2))
+            if b.teacher is not None:  # behaviour cloning: λ·mean (π(s) − a_teacher)², λ per member
+                lam = torch.as_tensor(self.bc_lambda, dtype=torch.float32, device=dev)
+                actor_loss = actor_loss + lam * (action - b.teacher).pow(2).mean(dim=(1, 2))
             self.actor_opt.zero_grad()
             _backward(actor_loss.sum(), inputs=self.actor.tensors())  # no gradients for the critic's weights
             self.actor_opt.step(policy)

@@ -16,6 +16,13 @@ straddle a burst; the assessment counts episodes as they end. The members' burst
 step run together as ``max(n_k)`` batched updates in which member ``k`` is active for its first
 ``n_k``. Without checkpoints the updates run every step.
 
+A teacher (``teachers[k]``, any object with ``act(obs, env) -> [N, A]`` actions in [-1, 1] for
+member k's observations and its unwrapped environment, as a baseline controller of
+``pipeline.sim.baselines`` has; called once per step) labels every transition with the
+action it would take there, stored beside it for the agent's behaviour-cloning term
+(``cfg.bc_weight``), and acts itself, with ``cfg.demo_noise``, during the ``start_steps`` warm-up
+instead of uniform random actions: the replay starts with demonstrations.
+
 ``Trainer.run(n)`` does ``n`` vector steps (``n × num_envs`` transitions per member) and can be
 called again to continue; ``state_dict()`` holds everything (agent, every member's loop, noise, RNG
 and, by default, the pickled environments) so that a run resumed from it continues bit-for-bit on
@@ -28,7 +35,7 @@ from __future__ import annotations
 import pickle
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import gymnasium as gym
 import numpy as np
@@ -71,6 +78,13 @@ class Checkpointed:
 
 
 Event = EpisodeEnd | Trained | Checkpointed
+
+
+class Teacher(Protocol):
+    """The actions [N, A] in [-1, 1] a teacher takes at a member's observations [N, obs_dim], given
+    its (unwrapped) environment."""
+
+    def act(self, obs: np.ndarray, env: Any) -> np.ndarray: ...
 
 
 def default_group_fn(info: dict[str, Any]) -> Any:
@@ -228,6 +242,7 @@ class Trainer:
         group_fn: vector info → movement group per env (int [N]) or None (all 0); read at each
             episode start (reset info).
         noise_horizon: pink noise sequence length (default: the env's max_episode_steps or 1024).
+        teachers: one ``Teacher`` per member (module docstring), or None; required with ``cfg.bc_weight > 0``.
     """
 
     def __init__(
@@ -237,6 +252,7 @@ class Trainer:
         seeds: Sequence[int],
         group_fn: Callable[[dict[str, Any]], Any] = default_group_fn,
         noise_horizon: int | None = None,
+        teachers: Sequence[Teacher] | None = None,
     ):
         if not len(envs) == len(seeds) == agent.k:
             raise ValueError(f"need one env and one seed per member: {len(envs)} envs, {len(seeds)} seeds, "
@@ -245,6 +261,11 @@ class Trainer:
         if any((e.num_envs, e.single_observation_space, e.single_action_space)
                != (first.num_envs, first.single_observation_space, first.single_action_space) for e in envs):
             raise ValueError("all members' vector envs need the same num_envs, observation and action spaces")
+        if teachers is not None and len(teachers) != agent.k:
+            raise ValueError(f"need one teacher per member: {len(teachers)} teachers, {agent.k} members")
+        if agent.cfg.bc_weight > 0 and teachers is None:
+            raise ValueError("agent.bc_weight > 0 clones a teacher's actions: the trainer needs teachers")
+        self.teachers = list(teachers) if teachers is not None else None
         self.agent, self.cfg = agent, agent.cfg
         self.members = [_Member(env, agent.cfg, int(s), group_fn, noise_horizon) for env, s in zip(envs, seeds)]
         self.seeds = [int(s) for s in seeds]
@@ -270,7 +291,14 @@ class Trainer:
         for m in members:
             if m.obs is None:
                 m.reset()
-        if self.env_steps < cfg.start_steps:
+        teacher = None
+        if self.teachers is not None:
+            teacher = np.stack([np.asarray(t.act(m.obs, m.env.unwrapped), dtype=np.float64)
+                                for t, m in zip(self.teachers, members)])
+        if self.env_steps < cfg.start_steps and teacher is not None:  # demonstrations
+            noise = np.stack([m.rng.standard_normal((self.n_envs, m.action_dim)) for m in members])
+            action = np.clip(teacher + cfg.demo_noise * noise, -1.0, 1.0)
+        elif self.env_steps < cfg.start_steps:
             action = np.stack([m.rng.uniform(-1.0, 1.0, (self.n_envs, m.action_dim)) for m in members])
         else:
             std = agent.exploration_std
@@ -278,7 +306,8 @@ class Trainer:
             action = agent.act(np.stack([m.obs for m in members]), noise)
         steps = [m.step(action[k]) for k, m in enumerate(members)]
         agent.store(np.stack([m.groups for m in members]), np.stack([m.obs for m in members]), action,
-                    np.stack([s[1] for s in steps]), np.stack([s[5] for s in steps]), np.stack([s[2] for s in steps]))
+                    np.stack([s[1] for s in steps]), np.stack([s[5] for s in steps]), np.stack([s[2] for s in steps]),
+                    teacher if self.cfg.bc_weight > 0 else None)
         before = self.env_steps
         self.env_steps += self.n_envs
         self.vector_steps += 1

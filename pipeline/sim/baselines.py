@@ -303,6 +303,8 @@ CONTROLLERS = {"none": NoneController, "oracle": OracleController, "classical": 
                "predictive": PredictiveController}
 #: The observation mode a baseline reads (the others read none, or only privileged data).
 OBSERVATION_NEEDED = {"classical": "sensor", "predictive": "paper"}
+#: Each observation mode's own baseline (``baseline`` in the residual and teacher settings).
+BASELINE_OF_MODE = {mode: name for name, mode in OBSERVATION_NEEDED.items()}
 
 
 def make_controller(name: str, env: Any = None, **kw: Any) -> Controller:

@@ -16,7 +16,7 @@ from typing import Any
 
 from pipeline.config import PARAMS_FILE, typed
 from pipeline.errors import ConfigError
-from pipeline.sim.baselines import OBSERVATION_NEEDED
+from pipeline.sim.baselines import BASELINE_OF_MODE, OBSERVATION_NEEDED
 from pipeline.sim.observation import ObservationConfig
 from pipeline.sim.physics import PhysicsConfig, physics_config
 from pipeline.sim.reward import RewardConfig
@@ -25,7 +25,6 @@ from pipeline.sim.tremor import axis_mask
 ASSIGNMENTS = ("random", "cyclic", "fixed")
 ACTIONS = ("force", "torque")
 RESIDUAL_BASES = ("none", *OBSERVATION_NEEDED, "baseline")  # baseline: the observation mode's own
-_MODE_BASELINE = {mode: name for name, mode in OBSERVATION_NEEDED.items()}
 
 
 @dataclass
@@ -72,7 +71,7 @@ class EnvConfig:
     @property
     def residual_base(self) -> str:
         """The baseline the action is a residual on: ``none``, ``classical`` or ``predictive``."""
-        return _MODE_BASELINE[self.observation.mode] if self.residual == "baseline" else self.residual
+        return BASELINE_OF_MODE[self.observation.mode] if self.residual == "baseline" else self.residual
 
 
 @dataclass

@@ -38,11 +38,12 @@ from pipeline.agent import TD7, TD7Config, Trained, Trainer
 from pipeline.arm import JOINTS
 from pipeline.config import section, typed
 from pipeline.errors import ConfigError
+from pipeline.sim.baselines import BASELINE_OF_MODE, make_controller
 from pipeline.sim.env_config import ASSIGNMENTS
 from pipeline.sim.references import Reference, load_references, movement_groups
 from pipeline.sim.vector_env import make_vector_env
 from pipeline.train import state as checkpoint
-from pipeline.train.config import RESUMABLE_FIELDS, TrainConfig
+from pipeline.train.config import RESUMABLE_FIELDS, TEACHERS, TrainConfig
 from pipeline.train.episodes import EpisodeStats, EpisodeSummary
 
 log = logging.getLogger(__name__)
@@ -141,7 +142,18 @@ def train_config(params: dict[str, Any], source: str | Path = "params.yaml") -> 
         raise ConfigError(source, f"train.seeds must be a non-empty list of distinct integers, got {list(cfg.seeds)}")
     if cfg.assignment not in ASSIGNMENTS:
         raise ConfigError(source, f"train.assignment must be one of {list(ASSIGNMENTS)}, got {cfg.assignment!r}")
+    if cfg.teacher not in TEACHERS:
+        raise ConfigError(source, f"train.teacher must be one of {list(TEACHERS)}, got {cfg.teacher!r}")
     return cfg
+
+
+def make_teacher(name: str, env: Any, drift_weight: float = 0.0) -> Any:
+    """The baseline ``name`` (``train.teacher``; ``baseline``: the observation mode's own) for the
+    agent's ``Teacher`` interface, on a member's (unwrapped) environment."""
+    env = env.unwrapped
+    name = BASELINE_OF_MODE[env.config.observation.mode] if name == "baseline" else name
+    kw = {"drift_weight": drift_weight} if drift_weight and name in ("oracle", "predictive") else {}
+    return make_controller(name, env, **kw)
 
 
 @dataclass
@@ -197,7 +209,9 @@ def build(members: Sequence[Member], params: dict[str, Any], references: list[Re
     # the budget only enters the agent through the noise decay schedule
     agent = TD7(obs_dim, action_dim, agent_cfg, seeds=seeds, n_groups=n_groups, device=device,
                 total_env_steps=cfg.steps if agent_cfg.noise_decay else None)
-    trainer = Trainer(envs, agent, seeds=seeds, group_fn=_movement_group if agent_cfg.per_group_replay else _one_group)
+    teachers = None if cfg.teacher == "none" else [make_teacher(cfg.teacher, e, cfg.teacher_drift_weight) for e in envs]
+    trainer = Trainer(envs, agent, seeds=seeds, group_fn=_movement_group if agent_cfg.per_group_replay else _one_group,
+                      teachers=teachers)
     spec = {
         "cases": [m.case for m in members], "seeds": seeds,
         **({"tremor_sources": [m.tremor_source for m in members]} if any(m.tremor_source for m in members) else {}), "obs_dim": obs_dim, "action_dim": action_dim,

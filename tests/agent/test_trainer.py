@@ -234,3 +234,51 @@ def test_members_have_their_own_seeds_and_counters():
     assert len(ends[0]) == len(ends[1]) == 2 * (80 // 25) and ends[0] != ends[1]
     assert trainer.env_steps == 160 and trainer.agent.env_steps.tolist() == [160, 160]
     assert not torch.equal(_weights(trainer.agent.export_modules(0)), _weights(trainer.agent.export_modules(1)))
+
+
+class ConstantTeacher:
+    """A teacher that always wants ``value`` (and counts its calls)."""
+
+    def __init__(self, value: float):
+        self.value, self.calls = value, 0
+
+    def act(self, obs, env):
+        self.calls += 1
+        assert env is not None
+        return np.full((obs.shape[0], 1), self.value)
+
+
+def test_a_teacher_acts_in_the_warm_up_and_labels_every_transition():
+    cfg = TD7Config(**SMALL, start_steps=8, demo_noise=0.0, bc_weight=1.0, updates_per_transition=0.0)
+    envs = [_pendulum()]
+    teacher = ConstantTeacher(0.5)
+    trainer = Trainer(envs, TD7(3, 1, cfg, seeds=(0,)), seeds=(0,), teachers=[teacher])
+    trainer.run(8)  # 16 transitions: the first 8 acted by the teacher, then the agent
+    replay = trainer.agent.replay
+    n = int(replay.size[0, 0])
+    assert n == 16 and teacher.calls == 8
+    np.testing.assert_array_equal(replay.teacher[0, 0, :n].numpy(), 0.5)
+    np.testing.assert_array_equal(replay.action[0, 0, :8].numpy(), 0.5)  # the warm-up: the teacher's actions
+    assert not np.allclose(replay.action[0, 0, 8:n].numpy(), 0.5)  # then the agent's own
+
+
+def test_behaviour_cloning_pulls_the_actor_to_the_teacher_and_its_weight_anneals():
+    def final_action(bc_weight):
+        cfg = TD7Config(**SMALL, lr=1e-3, start_steps=50, bc_weight=bc_weight, bc_anneal_steps=0, updates_per_transition=1.0,
+                        use_checkpoints=False)
+        trainer = Trainer([_pendulum()], TD7(3, 1, cfg, seeds=(0,)), seeds=(0,),
+                          teachers=[ConstantTeacher(-0.8)] if bc_weight else None)
+        trainer.run(200)
+        obs = np.random.default_rng(0).normal(size=(1, 64, 3))
+        return float(trainer.agent.act(obs).mean())
+    assert abs(final_action(50.0) + 0.8) < 0.1 < abs(final_action(0.0) + 0.8)
+    agent = TD7(3, 1, TD7Config(**SMALL, bc_weight=2.0, bc_anneal_steps=100, bc_floor=0.25), seeds=(0, 1))
+    agent.env_steps[:] = [0, 50]
+    np.testing.assert_allclose(agent.bc_lambda, [2.0, 1.25])
+    agent.env_steps[:] = [100, 1000]
+    np.testing.assert_allclose(agent.bc_lambda, [0.5, 0.5])
+
+
+def test_cloning_a_teacher_needs_one():
+    with pytest.raises(ValueError, match="needs teachers"):
+        Trainer([_pendulum()], TD7(3, 1, TD7Config(**SMALL, bc_weight=1.0), seeds=(0,)), seeds=(0,))
