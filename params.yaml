@@ -109,7 +109,7 @@ sim:
     residual_scale: 0.5
     residual_tremor_ref: 0.0
     observation: {mode: paper, force_history: 3, tremor_history: 6, pose_history: 2, sensor_history: 4,
-      angle_noise_deg: 0.5, rate_noise: 0.02, slow_torque: true}
+      angle_noise_deg: 0.5, rate_noise: 0.02, slow_torque: true, tremor_estimate: false}
     reward:
       form: relative
       relative:

@@ -253,13 +253,17 @@ class TD7:
 
         policy = on & (self.training_steps % cfg.policy_update_interval == 0)
         metrics["actor_loss"] = self._nan
+        if self.replay.teacher is not None:
+            metrics["bc_loss"] = self._nan
         if policy.any():
             action = stacked.actor(self.actor, b.obs, fixed_zs)
             q_pi = stacked.critic(self.critic, b.obs, action, stacked.encoder_zsa(self.fixed_encoder, fixed_zs, action), fixed_zs)
             actor_loss = -q_pi.mean(dim=(1, 2))
             if b.teacher is not None:  # behaviour cloning: λ·mean (π(s) − a_teacher)², λ per member
-                lam = torch.as_tensor(self.bc_lambda, dtype=torch.float32, device=dev)
-                actor_loss = actor_loss + lam * (action - b.teacher).pow(2).mean(dim=(1, 2))
+                bc_loss = (action - b.teacher).pow(2).mean(dim=(1, 2))
+                actor_loss = actor_loss + torch.as_tensor(self.bc_lambda, dtype=torch.float32, device=dev) * bc_loss
+                metrics["bc_loss"] = bc_loss.detach() if policy.all() else torch.where(
+                    torch.as_tensor(policy, device=dev), bc_loss.detach(), self._nan)
             self.actor_opt.zero_grad()
             _backward(actor_loss.sum(), inputs=self.actor.tensors())  # no gradients for the critic's weights
             self.actor_opt.step(policy)

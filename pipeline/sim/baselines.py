@@ -51,6 +51,7 @@ import numpy as np
 
 from pipeline.arm import MEASURED_JOINTS, N_JOINTS
 from pipeline.sim.allocation import allocate_forces, forces_to_actions
+from pipeline.sim.estimators import TremorTorqueObserver
 from pipeline.sim.observation import ANGLE_SCALE, RATE_SCALE
 
 _N_MEAS = len(MEASURED_JOINTS)
@@ -143,7 +144,8 @@ class OnlineAR:
 
 
 class ClassicalController:
-    """Disturbance observer + high-pass + RLS autoregressive one-step prediction + bounded LS allocation."""
+    """Disturbance observer + high-pass (``pipeline.sim.estimators.TremorTorqueObserver``) + RLS
+    autoregressive one-step prediction + bounded LS allocation."""
 
     def __init__(
         self,
@@ -161,104 +163,37 @@ class ClassicalController:
         self.highpass_hz, self.order, self.forgetting = highpass_hz, ar_order, forgetting
         self.gain, self.warmup = gain, warmup_steps
         self.alloc = dict(off_axis_weight=off_axis_weight, effort_weight=effort_weight, iterations=iterations)
-        self._sos = None
         self._ar: OnlineAR | None = None
+        self._observer: TremorTorqueObserver | None = None
 
     def reset(self, num_envs: int, seed: int | None = None) -> None:
-        n = num_envs
-        self._ar = OnlineAR(n, _N_MEAS, self.order, self.forgetting)  # on the high-passed τ̂
-        self._z = np.zeros((n, _N_MEAS, 2))  # filter state (direct form II transposed)
-        self._xw = np.zeros((n, 2 * (N_JOINTS - _N_MEAS)))  # wrist observer state [q_w, q̇_w]
-
-    def _clear(self, ids: np.ndarray) -> None:
-        self._ar.clear(ids)
-        self._z[ids] = 0.0
-        self._xw[ids] = 0.0
-
-    def _wrist_model(self, env: Any) -> None:
-        """ZOH model of the unmeasured wrist (nominal anatomy) driven by the measured arm motion."""
-        from scipy.linalg import expm
-
-        i, d, k = env.nominal_anatomy
-        a, w = slice(0, _N_MEAS), slice(_N_MEAS, N_JOINTS)
-        nw = N_JOINTS - _N_MEAS
-        i_inv = np.linalg.inv(i[w, w])
-        aug = np.zeros((3 * nw, 3 * nw))
-        aug[:nw, nw : 2 * nw] = np.eye(nw)
-        aug[nw : 2 * nw, :nw] = -i_inv @ k[w, w]
-        aug[nw : 2 * nw, nw : 2 * nw] = -i_inv @ d[w, w]
-        aug[nw : 2 * nw, 2 * nw :] = i_inv
-        phi = expm(aug * env.dt)
-        self._wrist_ad, self._wrist_bd = phi[: 2 * nw, : 2 * nw], phi[: 2 * nw, 2 * nw :]
-        self._coupling_wa = (i[w, a], d[w, a], k[w, a])  # how arm motion drives the wrist
-        self._coupling_aw = (i[a, w], d[a, w], k[a, w])  # how wrist motion loads the arm joints
-
-    def _highpass(self, x: np.ndarray, first: np.ndarray) -> np.ndarray:
-        b0, b1, b2, _, a1, a2 = self._sos
-        z = self._z
-        z[first] = self._zi * x[first][..., None]  # start in steady state: no step transient
-        y = b0 * x + z[..., 0]
-        z[..., 0] = b1 * x - a1 * y + z[..., 1]
-        z[..., 1] = b2 * x - a2 * y
-        return y
+        self._ar = OnlineAR(num_envs, _N_MEAS, self.order, self.forgetting)  # on the high-passed τ̂
+        self._observer = None  # built at the first act (it needs the environment's model)
 
     def act(self, obs: np.ndarray, env: Any) -> np.ndarray:
         if env.config.observation.mode != "sensor":
             raise ValueError("the classical controller needs observation.mode = sensor")
-        if self._sos is None:
-            from scipy.signal import butter, sosfilt_zi
-
-            self._sos = butter(2, self.highpass_hz, btype="highpass", fs=1.0 / env.dt, output="sos")[0]
-            self._zi = sosfilt_zi(self._sos[None])[0]
-            self._wrist_model(env)
         n = obs.shape[0]
         if self._ar is None or self._ar.num_envs != n:
             self.reset(n)
+        if self._observer is None:
+            self._observer = TremorTorqueObserver(n, env.dt, env.nominal_anatomy, env.exo, self.highpass_hz,
+                                                  self.wrist_observer)
         k = env.episode_step
         if (k == 0).any():
-            self._clear(k == 0)
+            self._ar.clear(k == 0)
+            self._observer.clear(k == 0)
         ob = env.obs_buffer
         ang = ob.view(obs, "angle").astype(float) * ANGLE_SCALE  # [N, H, 5] newest first, rad
         rate = ob.view(obs, "rate").astype(float) * RATE_SCALE  # rad/s
         force_prev = ob.view(obs, "force")[:, 0].astype(float) * env.f_max  # F(t−1), N
-        i_n, d_n, k_n = (m[:_N_MEAS, :_N_MEAS] for m in env.nominal_anatomy)
-
-        acc = (rate[:, 0] - rate[:, 1]) / env.dt  # mean arm acceleration over step k−1, rad/s²
-        vel = 0.5 * (rate[:, 0] + rate[:, 1])
-        pos = 0.5 * (ang[:, 0] + ang[:, 1])
-        wrist_load = 0.0
-        if self.wrist_observer:  # the wrist is not measured: simulate it from the arm's motion
-            (iw, dw, kw), (ia, da, ka) = self._coupling_wa, self._coupling_aw
-            nw = N_JOINTS - _N_MEAS
-            prev = self._xw
-            u = -(acc @ iw.T + vel @ dw.T + pos @ kw.T)
-            nxt = prev @ self._wrist_ad.T + u @ self._wrist_bd.T
-            nxt[k < 1] = 0.0
-            self._xw = nxt
-            wrist_load = (
-                (nxt[:, nw:] - prev[:, nw:]) / env.dt @ ia.T
-                + 0.5 * (nxt[:, nw:] + prev[:, nw:]) @ da.T
-                + 0.5 * (nxt[:, :nw] + prev[:, :nw]) @ ka.T
-            )
-
-        q_both = np.zeros((2 * n, N_JOINTS))
-        q_both[:n, :_N_MEAS], q_both[n:, :_N_MEAS] = ang[:, 1], ang[:, 0]
-        m_both = env.exo.torque_matrix(q_both)  # nominal geometry at the measured poses t−1, t
-        m_prev, m_now = m_both[:n], m_both[n:]
-        tau_hat = (
-            acc @ i_n.T
-            + vel @ d_n.T
-            + pos @ k_n.T
-            + wrist_load
-            - (m_prev @ force_prev[:, :, None])[:, :_N_MEAS, 0]
-        )  # [N, 5] N·m that acted over step k−1 (valid for k ≥ 1)
-
-        h_new = self._highpass(tau_hat, k == 1)
+        tau_hat, h_new = self._observer.update(ang[:, 0], rate[:, 0], ang[:, 1], rate[:, 1], force_prev, k)
         tau_pred = np.zeros((n, N_JOINTS))
         tau_pred[:, :_N_MEAS] = self.gain * self._ar.step(h_new, k >= 1, k >= 2)  # one step ahead: step k
         tau_pred[k < self.warmup] = 0.0
         self.last = {"tau_hat": tau_hat, "tau_pred": tau_pred}  # diagnostics, N·m (steps k−1, k)
-        f = allocate_forces(m_now, -tau_pred, env.tremor_mask, env.f_max, axis_weights=env.axis_weights, **self.alloc)
+        f = allocate_forces(self._observer.torque_matrix, -tau_pred, env.tremor_mask, env.f_max,
+                            axis_weights=env.axis_weights, **self.alloc)
         return forces_to_actions(f, env.f_max)
 
 

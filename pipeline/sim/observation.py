@@ -36,6 +36,7 @@ knowledge of the reference, the deviation or the tremor torque:
 | rate | measured joint rates (q̇_ref + q̇ + noise), rad/s | ``sensor_history`` (4) | / 5 rad/s |
 | force | delivered cable forces F(t−1) …, N | ``force_history`` (3) | F / F_max |
 | mask | tremor-axis mask, 7 × {0, 1} | 1 | as is |
+| tremor_estimate | the tremor torque that acted over each past step about SFE, SAA, SEIR, EFE, FPS, as the device estimates it from the rows above (``pipeline.sim.estimators``: a disturbance observer on the nominal anatomy, high-passed), N·m (``tremor_estimate: true``; ours) | ``tremor_history`` (6) | / max tremor torque of the axis |
 | slow_torque | as in paper mode | 1 | K⁻¹·s / 1° |
 
 Noise: white Gaussian, ``angle_noise_deg`` (deg) and ``rate_noise`` (rad/s) 1σ per sample, drawn
@@ -70,6 +71,7 @@ class ObservationConfig:
     angle_noise_deg: float = 0.5  # 1σ measurement noise of a joint angle, deg
     rate_noise: float = 0.02  # 1σ measurement noise of a joint rate, rad/s
     slow_torque: bool = True  # the low-passed exoskeleton torque block (module docstring)
+    tremor_estimate: bool = False  # sensor mode: the estimated tremor torque's history (module docstring)
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -121,6 +123,8 @@ def _blocks(cfg: ObservationConfig, cable_names: tuple[str, ...]) -> list[Block]
             ("force", cable_names, cfg.force_history, past(cfg.force_history)),
             ("mask", JOINTS, 1, ("",)),
         ]
+        if cfg.tremor_estimate:
+            spec.append(("tremor_estimate", MEASURED_JOINTS, cfg.tremor_history, past(cfg.tremor_history)))
     if cfg.slow_torque:
         spec.append(("slow_torque", JOINTS, 1, ("t-1",)))
     blocks, start = [], 0

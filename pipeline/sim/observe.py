@@ -9,7 +9,8 @@ delivered forces and, where the layout holds it, the slow torque K⁻¹·s.
   worn device cannot measure them).
 - ``SensorMode``: IMU-like joint angles and rates of the five measured joints, q_ref + q (+ q̇)
   plus white noise drawn once per episode from the episode's rng (the same for every controller),
-  and the tremor-axis mask.
+  the tremor-axis mask and, with ``tremor_estimate``, the tremor torque the device estimates from
+  them (``pipeline.sim.estimators.TremorTorqueObserver``).
 
 ``write`` is on the step's hot path: in-place ufuncs on operands of the exact shape.
 """
@@ -22,6 +23,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from pipeline.arm import MEASURED_JOINTS, N_JOINTS, SHOULDER_CENTRE
+from pipeline.sim.estimators import TremorTorqueObserver
 from pipeline.sim.exo import CableExo, ExoGeometry
 from pipeline.sim.observation import (
     ANGLE_SCALE,
@@ -109,9 +111,13 @@ class PaperMode(_Mode):
 class SensorMode(_Mode):
     """``observation.mode: sensor``: noisy measured angles and rates, and the tremor-axis mask."""
 
-    def __init__(self, buffer: ObservationBuffer, plant: Plant, angle_noise_deg: float, rate_noise: float):
+    def __init__(self, buffer: ObservationBuffer, plant: Plant, angle_noise_deg: float, rate_noise: float,
+                 observer: TremorTorqueObserver | None = None, max_tremor_torque: np.ndarray | None = None):
         super().__init__(buffer, plant)
         n = plant.n
+        self.observer = observer
+        if observer is not None:
+            self._estimate_scale = _exact(np.asarray(max_tremor_torque)[:_N_MEAS], (n, _N_MEAS))  # N·m
         self.angle_noise, self.rate_noise = np.deg2rad(angle_noise_deg), rate_noise  # rad, rad/s (1σ)
         self._noise = np.zeros((n, plant.max_len, 2 * _N_MEAS))  # each episode's [angle | rate] noise
         self._angle_scale, self._rate_scale = _exact(ANGLE_SCALE, (n, _N_MEAS)), _exact(RATE_SCALE, (n, _N_MEAS))
@@ -136,14 +142,25 @@ class SensorMode(_Mode):
         self.buffer.fill(ids, "angle", ang / ANGLE_SCALE)
         self.buffer.fill(ids, "rate", rate / RATE_SCALE)
         self.buffer.fill(ids, "mask", np.broadcast_to(plant.tremor_mask, (len(ids), N_JOINTS)).astype(np.float32))
+        if self.observer is not None:
+            self.observer.clear(ids)
+            self.buffer.fill(ids, "tremor_estimate", 0.0)
 
     def _write_mode(self, p: PlantStep) -> None:
         ob, x = self.buffer, p.state[:, 0]
+        if self.observer is not None:  # the measurements before this step's, still the newest in the buffer
+            angle_prev = ob.view(ob.data, "angle")[:, 0].astype(float) * ANGLE_SCALE
+            rate_prev = ob.view(ob.data, "rate")[:, 0].astype(float) * RATE_SCALE
         noise = self._noise[self._arange, self.plant.k]
         a = np.add(p.q_ref[:, :_N_MEAS], x[:, :_N_MEAS], out=self._meas)
         np.divide(np.add(a, noise[:, :_N_MEAS], out=a), self._angle_scale, out=ob.slot("angle"))
         v = np.add(self.plant.qd_ref[p.row, :_N_MEAS], x[:, N_JOINTS : N_JOINTS + _N_MEAS], out=a)
         np.divide(np.add(v, noise[:, _N_MEAS:], out=v), self._rate_scale, out=ob.slot("rate"))
+        if self.observer is not None:  # as measured: float32, as the buffer holds the angles and rates
+            angle = ob.slot("angle").astype(np.float32).astype(float) * ANGLE_SCALE
+            rate = ob.slot("rate").astype(np.float32).astype(float) * RATE_SCALE
+            _, estimate = self.observer.update(angle, rate, angle_prev, rate_prev, p.forces, self.plant.k)
+            np.divide(estimate, self._estimate_scale, out=ob.slot("tremor_estimate"))
 
     def device_pose(self) -> np.ndarray:
         """[N, 7] rad: the measured angles of the five measured joints (the wrist at 0)."""
@@ -152,10 +169,11 @@ class SensorMode(_Mode):
         return q
 
 
-def make_observation_mode(buffer: ObservationBuffer, plant: Plant, exo: CableExo,
-                          max_tremor_torque: np.ndarray) -> _Mode:
+def make_observation_mode(buffer: ObservationBuffer, plant: Plant, exo: CableExo, max_tremor_torque: np.ndarray,
+                          nominal_anatomy: tuple[np.ndarray, np.ndarray, np.ndarray]) -> _Mode:
     """The writer of ``buffer.config.mode``."""
     cfg = buffer.config
     if cfg.mode == "sensor":
-        return SensorMode(buffer, plant, cfg.angle_noise_deg, cfg.rate_noise)
+        observer = TremorTorqueObserver(plant.n, plant.dt, nominal_anatomy, exo) if cfg.tremor_estimate else None
+        return SensorMode(buffer, plant, cfg.angle_noise_deg, cfg.rate_noise, observer, max_tremor_torque)
     return PaperMode(buffer, plant, exo, max_tremor_torque)

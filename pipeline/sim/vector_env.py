@@ -153,7 +153,8 @@ class TremorExoVectorEnv(VectorEnv):
         self.reward_fn = EnvReward(cfg.reward, self.exo, self.max_tremor_torque, self.tremor_mask, n, self.slow_alpha,
                                    self.plant)
         self.obs_buffer = ObservationBuffer(cfg.observation, n, self.exo.names)
-        self.obs_mode = make_observation_mode(self.obs_buffer, self.plant, self.exo, self.max_tremor_torque)
+        self.obs_mode = make_observation_mode(self.obs_buffer, self.plant, self.exo, self.max_tremor_torque,
+                                              self.nominal_anatomy)
         self._ref_group = np.array([r.group for r in self.references])
         self._episode = np.zeros(n, dtype=np.int64)
         self._episode_info: dict[str, np.ndarray] = {}  # per-episode info entries (reset_envs)
