@@ -3,7 +3,7 @@
 ``sim_parts(params["sim"])`` validates the section once and returns ``SimParts(env, physics)``:
 ``env`` is conf/sim/env/default.yaml as an ``EnvConfig``, ``physics`` the rest of ``sim`` as a
 ``pipeline.sim.physics.PhysicsConfig``. Where each option acts: ``assignment`` and the seeding in
-``pipeline.sim.vector_env``; ``drift`` and ``reward`` in ``pipeline.sim.reward``; ``observation``
+``pipeline.sim.vector_env``; ``reward`` in ``pipeline.sim.reward``; ``observation``
 and ``slow_torque_hz`` in ``pipeline.sim.observation`` and ``pipeline.sim.plant``; ``action``,
 ``allocation_iterations``, ``axis_balance`` and ``residual*`` in ``pipeline.sim.actions``.
 """
@@ -16,7 +16,7 @@ from typing import Any
 
 from pipeline.config import PARAMS_FILE, typed
 from pipeline.errors import ConfigError
-from pipeline.sim.baselines import OBSERVATION_NEEDED
+from pipeline.sim.baselines import BASELINE_OF_MODE, OBSERVATION_NEEDED
 from pipeline.sim.observation import ObservationConfig
 from pipeline.sim.physics import PhysicsConfig, physics_config
 from pipeline.sim.reward import RewardConfig
@@ -24,9 +24,7 @@ from pipeline.sim.tremor import axis_mask
 
 ASSIGNMENTS = ("random", "cyclic", "fixed")
 ACTIONS = ("force", "torque")
-DRIFTS = ("torque", "deviation")
 RESIDUAL_BASES = ("none", *OBSERVATION_NEEDED, "baseline")  # baseline: the observation mode's own
-_MODE_BASELINE = {mode: name for name, mode in OBSERVATION_NEEDED.items()}
 
 
 @dataclass
@@ -37,7 +35,6 @@ class EnvConfig:
     assignment: str = "random"  # random | cyclic | fixed (pipeline.sim.vector_env)
     max_deviation_deg: float = 360.0  # |q| beyond this (or non-finite) ends the episode as terminated: a guard
     slow_torque_hz: float = 1.0  # cutoff of the low-passed exoskeleton torque (reward drift, obs slow_torque)
-    drift: str = "torque"  # the reward's drift: torque (d = K⁻¹·s) | deviation (d = v, the slow deviation; pipeline.sim.reward)
     action: str = "force"  # force: cable forces (the paper's) | torque: joint torques, allocated (pipeline.sim.actions)
     allocation_iterations: int = 30  # projected-gradient iterations of the torque action's allocation
     axis_balance: float = 1.0  # γ: the allocation weighs tremor axis i's squared residual by (τ_ref/τ_max,i)^(2γ)
@@ -53,8 +50,6 @@ class EnvConfig:
         axis_mask(self.tremor_axes)
         if self.slow_torque_hz <= 0:
             raise ValueError("env.slow_torque_hz must be > 0")
-        if self.drift not in DRIFTS:
-            raise ValueError(f"env.drift must be one of {DRIFTS}, got {self.drift!r}")
         if self.action not in ACTIONS:
             raise ValueError(f"env.action must be one of {ACTIONS}, got {self.action!r}")
         if self.allocation_iterations < 1:
@@ -76,7 +71,7 @@ class EnvConfig:
     @property
     def residual_base(self) -> str:
         """The baseline the action is a residual on: ``none``, ``classical`` or ``predictive``."""
-        return _MODE_BASELINE[self.observation.mode] if self.residual == "baseline" else self.residual
+        return BASELINE_OF_MODE[self.observation.mode] if self.residual == "baseline" else self.residual
 
 
 @dataclass
