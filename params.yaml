@@ -194,6 +194,17 @@ sim:
       a2_db: [-20.0, -10.0]
       modulation_depth: [0.0, 0.0]
       modulation_hz: [0.0, 0.0]
+    beyond:
+      anatomy_scale: [0.8, 1.2]
+      precision: [0.94, 1.06]
+      shift: [0.0, 0.035]
+      f1: [3.5, 6.5]
+      f2: [7.0, 13.0]
+      amplitude: [0.05, 1.2]
+      a1_db: [-5.0, 0.0]
+      a2_db: [-20.0, -10.0]
+      modulation_depth: [0.0, 0.0]
+      modulation_hz: [0.0, 0.0]
 agent: {zs_dim: 32, encoder_hidden: 32, critic_hidden: 32, actor_hidden: 32, lr: 0.001, weight_decay: 0.0,
   discount: 0.5, target_update_interval: 250, policy_update_interval: 2, updates_per_transition: 0.25,
   lap_alpha: 0.4, lap_min_priority: 1.0, buffer_size: 1000000, batch_size: 128, per_group_replay: false,
@@ -237,4 +248,5 @@ study:
     SFE-SAA-EFE, SFE-SEIR-EFE, SAA-SEIR-EFE, SFE-SAA-SEIR-EFE]
   workers: 2
   animate: false
+  beyond: true
 cases: [EFE]

@@ -21,7 +21,7 @@ def test_override_with_typo_is_rejected_by_hydra():
 
 
 def test_experiment_paper_composes_all_fifteen_cases():
-    cases = compose(["experiment=paper"])["cases"]
+    cases = compose(["experiment=paper_full"])["cases"]
     assert len(cases) == 15 and len(set(cases)) == 15
 
 

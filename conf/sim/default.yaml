@@ -80,3 +80,16 @@ randomisation:
     a2_db: [-20.0, -10.0]
     modulation_depth: [0.0, 0.0]
     modulation_hz: [0.0, 0.0]
+  # wider than test on every physical and tremor range: how a controller degrades beyond what it was
+  # tested on (the study's "beyond the test ranges" evaluation, study.beyond)
+  beyond:
+    anatomy_scale: [0.8, 1.2]
+    precision: [0.94, 1.06]
+    shift: [0.0, 0.035]
+    f1: [3.5, 6.5]
+    f2: [7.0, 13.0]
+    amplitude: [0.05, 1.2]
+    a1_db: [-5.0, 0.0]
+    a2_db: [-20.0, -10.0]
+    modulation_depth: [0.0, 0.0]
+    modulation_hz: [0.0, 0.0]

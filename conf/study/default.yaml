@@ -7,3 +7,4 @@ cases: [SFE, SAA, SEIR, EFE, SFE-SAA, SFE-SEIR, SFE-EFE, SAA-SEIR, SAA-EFE, SEIR
         SFE-SAA-SEIR, SFE-SAA-EFE, SFE-SEIR-EFE, SAA-SEIR-EFE, SFE-SAA-SEIR-EFE]
 workers: 2              # processes per observation mode, one torch thread each (this machine: 2 cores)
 animate: false          # arm.gif per case (≈ 5 s of CPU each)
+beyond: true            # also evaluate on sim.randomisation.beyond, ranges wider than the test ranges

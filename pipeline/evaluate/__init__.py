@@ -9,7 +9,7 @@
 - ``stats``        IQM with stratified-bootstrap CIs, probability of improvement, performance
                    profiles across seeds × episodes (rliable's estimators)
 - ``report``       Markdown tables beside the paper's figures, PNG figures
-- ``provenance``   the report's header: configuration, git revision, differences from experiment=paper
+- ``provenance``   the report's header: configuration, git revision, differences from experiment=paper_full
 - ``dummy``        untrained ``models/<case>/seed_<s>/`` stand-ins for tests and smoke runs
 
 Definitions: docs/metrics.md.

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 from pipeline.errors import ConfigError
+from pipeline.sim.randomisation import RANGE_SETS
 
 #: Controller names the evaluation knows: the trained policy and the baselines of pipeline.sim.baselines,
 #: and td7_generic: the policy trained on the generic tremor ranges beside a patient-trained one
@@ -18,7 +19,7 @@ class EvaluateConfig:
     episodes_per_recording: int = 2  # episodes per reference recording (paper: 100)
     controllers: list[str] = dataclasses.field(default_factory=lambda: list(DEFAULT_CONTROLLERS))
     seed: int = 10_000  # evaluation seeds: seed + episode; disjoint from training seeds
-    ranges: str = "test"  # randomisation ranges (docs/model.md §4): out of the training distribution
+    ranges: str = "test"  # randomisation ranges (docs/model.md §4.3): test (out of the training distribution) or beyond
     tremor_band_hz: list[float] = dataclasses.field(default_factory=lambda: [3.0, 13.0])
     voluntary_cutoff_hz: float = 2.0  # interference = RMS of the deviation below this frequency
     welch_segment: int = 128  # samples per Welch segment (3.2 s at 40 Hz, 0.31 Hz resolution)
@@ -36,6 +37,8 @@ class EvaluateConfig:
         unknown = [c for c in self.controllers if c not in KNOWN_CONTROLLERS]
         if unknown or not self.controllers:
             problems.append(f"controllers must be a non-empty subset of {list(KNOWN_CONTROLLERS)}, got {self.controllers}")
+        if self.ranges not in RANGE_SETS:
+            problems.append(f"ranges must be one of {list(RANGE_SETS)}, got {self.ranges!r}")
         if len(set(self.controllers)) != len(self.controllers):
             problems.append(f"controllers are listed twice: {self.controllers}")
         if len(self.tremor_band_hz) != 2 or not 0 < self.tremor_band_hz[0] < self.tremor_band_hz[1]:

@@ -1,5 +1,5 @@
 """What a report was produced with: the configuration in a few named settings, the git revision, and
-every setting that differs from the paper's configuration (``experiment=paper`` composed from conf/).
+every setting that differs from the paper's configuration (``experiment=paper_full``, the paper as written, composed from conf/).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ class Provenance:
     reward: dict[str, Any]  # the weights of sim.env.reward's form, with the form
     seeds: list[int]  # train.seeds
     revision: str  # git revision of the code ("unknown" outside a git checkout)
-    differences: list[tuple[str, Any, Any]]  # (dotted key, this run's value, experiment=paper's value)
+    differences: list[tuple[str, Any, Any]]  # (dotted key, this run's value, experiment=paper_full's value)
 
 
 def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -101,7 +101,7 @@ def describe(params: Mapping[str, Any], root: Path = Path("."), conf_dir: Path =
         reward=_reward_settings(env.get("reward", {})),
         seeds=list(train.get("seeds", [])),
         revision=git_revision(root),
-        differences=differences(params, compose(["experiment=paper"], conf_dir)),
+        differences=differences(params, compose(["experiment=paper_full"], conf_dir)),
     )
 
 
@@ -132,9 +132,9 @@ def markdown_lines(p: Provenance) -> list[str]:
         f"- reward: {reward}",
         f"- code revision: `{p.revision}`",
         "",
-        f"Settings that differ from `experiment=paper` ({len(p.differences)}):",
+        f"Settings that differ from `experiment=paper_full` ({len(p.differences)}):",
         "",
-        "| setting | this run | experiment=paper |",
+        "| setting | this run | experiment=paper_full |",
         "| --- | --- | --- |",
     ]
     lines += [f"| `{k}` | {_value(a)} | {_value(b)} |" for k, a, b in p.differences]

@@ -324,11 +324,11 @@ def animation_frames(ep: Episode | None, sim: Any, cfg: EvaluateConfig) -> list[
         return []
 
 
-def write_outputs(ev: Evaluation, root: Path = Path("."), group: str = "", metrics_group: str | None = None
-                  ) -> dict[str, Path]:
+def write_outputs(ev: Evaluation, root: Path = Path("."), group: str = "", metrics_group: str | None = None,
+                  dvc_views: bool = True) -> dict[str, Path]:
     """Write the case's outputs atomically (module docstring); returns their paths. ``group``: a
     sub-directory of each output directory (e.g. ``study/paper``); ``metrics_group``: the metrics'
-    own (default: ``group``)."""
+    own (default: ``group``); ``dvc_views`` False: the evaluation directory only (no metrics, no plots)."""
     from pipeline.io import atomic_dir, write_json
 
     metrics_dir = root / "metrics" / (group if metrics_group is None else metrics_group)
@@ -348,6 +348,8 @@ def write_outputs(ev: Evaluation, root: Path = Path("."), group: str = "", metri
             from pipeline.evaluate.animation import write_gif
 
             write_gif(tmp / "arm.gif", ev.frames, ev.config.gif_fps)
+    if not dvc_views:
+        return {"evaluation": paths["evaluation"]}
     with atomic_dir(paths["plots"]) as tmp:
         tmp.chmod(0o755)
         for name, frame in ev.series.items():

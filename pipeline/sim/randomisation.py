@@ -54,12 +54,28 @@ def _test_ranges() -> RandomisationRanges:
     )
 
 
+def _beyond_ranges() -> RandomisationRanges:
+    return RandomisationRanges(
+        anatomy_scale=[0.8, 1.2],
+        precision=[0.94, 1.06],
+        shift=[0.0, 0.035],
+        f1=[3.5, 6.5],
+        f2=[7.0, 13.0],
+        amplitude=[0.05, 1.2],
+    )
+
+
 @dataclass
 class RandomisationConfig:
-    """Training and (out-of-distribution) testing ranges."""
+    """Training, (out-of-distribution) testing and beyond-testing ranges: each set contains the one before."""
 
     train: RandomisationRanges = field(default_factory=RandomisationRanges)
     test: RandomisationRanges = field(default_factory=_test_ranges)
+    beyond: RandomisationRanges = field(default_factory=_beyond_ranges)
+
+
+#: The randomisation range sets, narrowest first (``RandomisationConfig``'s fields).
+RANGE_SETS = ("train", "test", "beyond")
 
 
 #: The deepest amplitude modulation drawn around a patient's (the envelope's trough stays above 0.1 of its mean).

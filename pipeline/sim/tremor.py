@@ -99,8 +99,8 @@ class TremorConfig:
             axis_mask(self.patient_axes)
 
     def source_for(self, ranges: str) -> str:
-        """The source of the ``train`` or ``test`` ranges' episodes."""
-        return (self.test_source or self.source) if ranges == "test" else self.source
+        """The source of the ``train``, ``test`` or ``beyond`` ranges' episodes (the evaluation's: not ``train``)."""
+        return self.source if ranges == "train" else (self.test_source or self.source)
 
     def patient_file(self) -> Path:
         return Path(self.patient_dir) / f"{self.patient}.json"

@@ -82,7 +82,7 @@ from pipeline.sim.exo import CableExo
 from pipeline.sim.observation import ObservationBuffer
 from pipeline.sim.observe import make_observation_mode
 from pipeline.sim.plant import Plant, PlantStep
-from pipeline.sim.randomisation import patient_ranges, sample_episode_params
+from pipeline.sim.randomisation import RANGE_SETS, patient_ranges, sample_episode_params
 from pipeline.sim.references import Reference, load_references
 from pipeline.sim.reward import EnvReward
 from pipeline.sim.tremor import TremorGenerator, axis_mask, load_patient_tremor, resolve_case
@@ -118,8 +118,8 @@ class TremorExoVectorEnv(VectorEnv):
         bad = [r.name for r in references if not np.isclose(r.dt, phys.dt)]
         if bad:
             raise ValueError(f"references {bad[:3]} have a step of {references[0].dt} s, the simulation sim.dt={phys.dt} s")
-        if ranges not in ("train", "test"):
-            raise ValueError(f"ranges must be 'train' or 'test', got {ranges!r}")
+        if ranges not in RANGE_SETS:
+            raise ValueError(f"ranges must be one of {list(RANGE_SETS)}, got {ranges!r}")
         self.config: EnvConfig = cfg
         self.parts, self.references, self.ranges_name = parts, list(references), ranges
         n = self.num_envs = int(num_envs)
@@ -133,7 +133,8 @@ class TremorExoVectorEnv(VectorEnv):
                                               np.concatenate([r.q_ref for r in self.references]), self.dt)
         self.ranges = getattr(phys.randomisation, ranges)
         if on_patient:
-            self.ranges = patient_ranges(self.ranges, self.patient, getattr(phys.tremor, f"patient_{ranges}"))
+            spread = phys.tremor.patient_train if ranges == "train" else phys.tremor.patient_test
+            self.ranges = patient_ranges(self.ranges, self.patient, spread)
         self.assignment = assignment or cfg.assignment
         if self.assignment not in ASSIGNMENTS:
             raise ValueError(f"assignment must be one of {ASSIGNMENTS}, got {self.assignment!r}")

@@ -7,7 +7,7 @@ and ``plots/<case>/`` (the evaluate stage's outputs), ``dvclive/<case>/`` (the t
 when present) and params.yaml; writes ``reports/``
 (report.md, PNG figures, arm.gif). The report's header states the configuration: layout,
 observation, agent preset, budget, reward weights, seeds, git revision and every setting that
-differs from ``experiment=paper`` (composed from conf/). With ``study.observations`` set it adds
+differs from ``experiment=paper_full`` (the paper as written). With ``study.observations`` set it adds
 the study's section from ``evaluation/study/<obs>/`` (``pipeline.study.report``); ``--study-sweep``
 takes it from a sweep's job directories instead (the study run on a cluster, one job per case).
 """

@@ -29,6 +29,7 @@ class Variant:
     metrics: dict[str, dict[str, Any]] = field(default_factory=dict)
     episodes: list[pd.DataFrame] = field(default_factory=list)
     timing: dict[str, Any] | None = None  # evaluation/study/<obs>/study.json, if there
+    beyond: Variant | None = None  # the same models evaluated beyond the test ranges, if they were
 
     @property
     def table(self) -> pd.DataFrame:
@@ -49,6 +50,7 @@ class Variant:
 
 def study_variants(root: Path, observations: Sequence[str], cases: Sequence[str]) -> dict[str, Variant]:
     """The DVC study's variants: ``<root>/evaluation/study/<obs>/<case>/`` for every mode and case."""
+    from pipeline.study.config import BEYOND_DIR
     from pipeline.study.run import STUDY_FILE, group_name
 
     out = {}
@@ -59,6 +61,11 @@ def study_variants(root: Path, observations: Sequence[str], cases: Sequence[str]
             variant.add(base / case)
         timing = base / STUDY_FILE
         variant.timing = json.loads(timing.read_text()) if timing.is_file() else None
+        beyond = [base / BEYOND_DIR / case for case in cases if (base / BEYOND_DIR / case).is_dir()]
+        if beyond:
+            variant.beyond = Variant(obs)
+            for case_dir in beyond:
+                variant.beyond.add(case_dir)
         out[obs] = variant
     return out
 

@@ -36,6 +36,15 @@ class StudyConfig:
     """Processes per observation mode (one torch thread each); the cases are dealt out between them."""
     animate: bool = False
     """Render ``arm.gif`` for every case (≈ 5 s of CPU per case)."""
+    beyond: bool = True
+    """Also evaluate every case on ``sim.randomisation.beyond``, ranges wider than the test ranges,
+    with TD7 and the baselines that need no privileged signal beside it (``BEYOND_CONTROLLERS``)."""
+
+
+#: The controllers evaluated beyond the test ranges (those of ``evaluate.controllers`` among them).
+BEYOND_CONTROLLERS = ("td7", "none", "classical", "predictive")
+#: The sub-directory of a mode's study evaluations that holds the beyond-test-ranges evaluation.
+BEYOND_DIR = "beyond"
 
 
 def study_config(params: dict[str, Any], source: str | Path = "params.yaml") -> StudyConfig:

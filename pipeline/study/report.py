@@ -25,7 +25,9 @@ from pipeline.study.collect import Variant  # noqa: E402
 BASELINES = ("oracle", "classical", "predictive")  # those evaluated are shown
 #: TD7 with the paper's observation removes at least this share of the oracle's reduction (single axis).
 ORACLE_SHARE = 0.9
-MAX_DEVIATION_DEG = 1.0
+MAX_DEVIATION_DEG = 1.0  # EFE's voluntary deviation, °
+#: TD7 with the sensor observation beats classical on the paired episodes with at least this probability.
+P_OVER_CLASSICAL = 0.6
 
 
 def _iqm(summary: Mapping[str, Any], ctrl: str, metric: str) -> float | None:
@@ -60,43 +62,82 @@ def study_table(variants: Mapping[str, Variant]) -> str:
     return "\n".join(lines)
 
 
-def target_checks(case: str, observation: str, summary: Mapping[str, Any]) -> dict[str, bool | None]:
-    """The study's figures to reach for TD7 in one case and observation mode (IQMs; None: no figure).
+def _p(summary: Mapping[str, Any], ctrl: str, over: str, metric: str = "power_reduction_pct") -> float | None:
+    """P(ctrl > over) on ``metric`` over the paired episodes (None where not evaluated)."""
+    v = summary["statistics"].get("improvement", {}).get(f"{ctrl}_over_{over}", {}).get(metric, {}).get("p")
+    return None if v is None else float(v)
 
-    Single axis: power removed ≥ classical's, deviation ≤ 1°; with the paper's observation also
-    ≥ 90 % of the oracle's reduction and deviation ≤ classical's. Several axes: no axis amplified."""
+
+def target_checks(case: str, observation: str, summary: Mapping[str, Any]) -> dict[str, bool | None]:
+    """The study's figures to reach for TD7 in one case and observation mode (None: not evaluated).
+
+    Every case: no tremor axis amplified (the 95 % CI's lower bound of the power removed > 0 on each);
+    EFE's voluntary deviation ≤ 1°. Sensor observation: P(TD7 > classical) ≥ 0.6 in power removed, with
+    a voluntary deviation (IQM) no larger than classical's. Paper observation: power removed (IQM) ≥
+    classical's, and on a single axis ≥ 90 % of the oracle's."""
+    iqm = summary["statistics"]["iqm"]
     red, dev = _iqm(summary, "td7", "power_reduction_pct"), _iqm(summary, "td7", "voluntary_deviation_deg")
 
     def ge(a: float | None, b: float | None) -> bool | None:
         return None if a is None or b is None else a >= b
 
     axes = case.split("-")
-    if len(axes) > 1:
-        per_axis = [_iqm(summary, "td7", f"power_reduction_pct_{j}") for j in axes]
-        return {"no axis amplified": None if None in per_axis else all(p > 0 for p in per_axis)}
-    checks = {"≥ classical": ge(red, _iqm(summary, "classical", "power_reduction_pct")),
-              f"≤ {MAX_DEVIATION_DEG:g}°": None if dev is None else dev <= MAX_DEVIATION_DEG}
-    if observation == "paper":
-        oracle = _iqm(summary, "oracle", "power_reduction_pct")
-        checks[f"≥ {ORACLE_SHARE:.0%} of oracle"] = ge(red, None if oracle is None else ORACLE_SHARE * oracle)
-        classical_dev = _iqm(summary, "classical", "voluntary_deviation_deg")
-        checks["deviation ≤ classical"] = None if dev is None or classical_dev is None else dev <= classical_dev
+    lows = [(iqm.get("td7", {}).get(f"power_reduction_pct_{j}") or {}).get("ci_low") for j in axes]
+    checks: dict[str, bool | None] = {"nothing amplified": None if None in lows else all(lo > 0 for lo in lows)}
+    if case == "EFE":
+        checks[f"≤ {MAX_DEVIATION_DEG:g}°"] = None if dev is None else dev <= MAX_DEVIATION_DEG
+    if observation == "sensor":
+        p = _p(summary, "td7", "classical")
+        checks[f"P(> classical) ≥ {P_OVER_CLASSICAL:g}"] = None if p is None else p >= P_OVER_CLASSICAL
+        checks["deviation ≤ classical"] = ge(_iqm(summary, "classical", "voluntary_deviation_deg"), dev)
+    else:
+        checks["≥ classical"] = ge(red, _iqm(summary, "classical", "power_reduction_pct"))
+        if len(axes) == 1:
+            oracle = _iqm(summary, "oracle", "power_reduction_pct")
+            checks[f"≥ {ORACLE_SHARE:.0%} of oracle"] = ge(red, None if oracle is None else ORACLE_SHARE * oracle)
     return checks
 
 
 def targets_table(variants: Mapping[str, Variant]) -> str:
     """One row per case and observation mode: TD7's figures beside the baselines', each target met or not."""
-    lines = ["| case | TD7 observation | TD7 power %, deviation ° | oracle | classical | targets |", "|" + " --- |" * 6]
-
-    def pair(s: Mapping[str, Any], ctrl: str) -> str:
-        return f"{R._fmt(_iqm(s, ctrl, 'power_reduction_pct'))} %, {R._fmt(_iqm(s, ctrl, 'voluntary_deviation_deg'), 2)}°"
-
+    lines = ["| case | TD7 obs. | TD7 power %, deviation ° | oracle | classical | P(TD7 > classical) | targets |",
+             "|" + " --- |" * 7]
     for obs, v in variants.items():
         for case, s in v.metrics.items():
             checks = target_checks(case, obs, s)
             marks = "; ".join(f"{k} {'**met**' if ok else '–' if ok is None else '**not met**'}" for k, ok in checks.items())
-            lines.append(f"| {case} | {obs} | {pair(s, 'td7')} | {pair(s, 'oracle')} | {pair(s, 'classical')} | {marks} |")
+            lines.append(f"| {case} | {obs} | {_pair(s, 'td7')} | {_pair(s, 'oracle')} | {_pair(s, 'classical')} "
+                         f"| {R._fmt(_p(s, 'td7', 'classical'), 2)} | {marks} |")
     return "\n".join(lines)
+
+
+def _pair(s: Mapping[str, Any], ctrl: str) -> str:
+    return f"{R._fmt(_iqm(s, ctrl, 'power_reduction_pct'))} %, {R._fmt(_iqm(s, ctrl, 'voluntary_deviation_deg'), 2)}°"
+
+
+def beyond_lines(variants: Mapping[str, Variant]) -> list[str]:
+    """The same models beyond the test ranges (``sim.randomisation.beyond``): per case, TD7's and
+    classical's power removed on the test ranges and beyond, each one's drop, and whether TD7's is
+    no larger (the method degrades no faster than classical). Empty without that evaluation."""
+    rows = [(obs, case, s, v.beyond.metrics[case]) for obs, v in variants.items() if v.beyond
+            for case, s in v.metrics.items() if case in v.beyond.metrics]
+    if not rows:
+        return []
+    lines = ["### Beyond the test ranges", "",
+             "The same models on ranges wider than the test ranges (anatomy, cable precision and shift, both "
+             "tremor frequencies and the amplitude: `sim.randomisation.beyond`, docs/model.md §4.3). Power "
+             "removed, IQM %, test → beyond (drop); P(TD7 > classical) beyond.", "",
+             "| case | TD7 obs. | TD7 | classical | P(TD7 > classical) | degrades no faster |", "|" + " --- |" * 6]
+    for obs, case, test, beyond in rows:
+        cells, drops = [], []
+        for ctrl in ("td7", "classical"):
+            a, b = _iqm(test, ctrl, "power_reduction_pct"), _iqm(beyond, ctrl, "power_reduction_pct")
+            drops.append(None if a is None or b is None else a - b)
+            cells.append(f"{R._fmt(a)} → {R._fmt(b)} ({R._fmt(drops[-1])})")
+        ok = None if None in drops else drops[0] <= drops[1]
+        lines.append(f"| {case} | {obs} | {cells[0]} | {cells[1]} | {R._fmt(_p(beyond, 'td7', 'classical'), 2)} "
+                     f"| {'–' if ok is None else '**yes**' if ok else '**no**'} |")
+    return [*lines, ""]
 
 
 def figure_study(variants: Mapping[str, Variant], path: Path) -> None:
@@ -165,10 +206,12 @@ def study_section(variants: Mapping[str, Variant], out_dir: Path, controllers: S
     if timing:
         lines += ["Time:", "", *timing, ""]
     lines += [study_table(variants), "", "### Figures to reach", "",
-              f"Single axis: TD7 removes at least classical's share of the tremor-band power with ≤ "
-              f"{MAX_DEVIATION_DEG:g}° voluntary deviation; with the paper's observation also ≥ {ORACLE_SHARE:.0%} of "
-              "the oracle's reduction and no more deviation than classical. Several axes: no tremor axis amplified. "
-              "All on IQMs.", "", targets_table(variants), "",
+              "Every case: no tremor axis amplified (the 95 % CI's lower bound of the power removed above 0 on "
+              f"each), and EFE's voluntary deviation ≤ {MAX_DEVIATION_DEG:g}°. Sensor observation: P(TD7 > classical) "
+              f"≥ {P_OVER_CLASSICAL:g} in power removed on the paired episodes, with no more voluntary deviation (IQM) "
+              "than classical. Paper observation: power removed (IQM) ≥ classical's, and on a single axis ≥ "
+              f"{ORACLE_SHARE:.0%} of the oracle's.", "", targets_table(variants), "",
+              *beyond_lines(variants),
               "![the study's suppression per case](study_suppression.png)", ""]
     for obs, name in box_figures:
         lines += [f"Distribution over seeds × episodes, TD7 with the {obs} observation (boxes: quartiles; dots: "

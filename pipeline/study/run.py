@@ -29,7 +29,7 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
-from pipeline.study.config import study_config
+from pipeline.study.config import BEYOND_CONTROLLERS, BEYOND_DIR, study_config
 
 log = logging.getLogger(__name__)
 
@@ -59,8 +59,18 @@ def _worker_init() -> None:
                         datefmt="%H:%M:%S")
 
 
+def beyond_params(params: dict[str, Any]) -> dict[str, Any]:
+    """``params`` for the evaluation beyond the test ranges: ``sim.randomisation.beyond``, and only
+    the controllers of ``BEYOND_CONTROLLERS`` that ``evaluate.controllers`` lists, without figures."""
+    out = copy.deepcopy(params)
+    evaluate = out.setdefault("evaluate", {})
+    listed = evaluate.get("controllers") or list(BEYOND_CONTROLLERS)
+    evaluate.update(ranges="beyond", gif_frames=0, controllers=[c for c in listed if c in BEYOND_CONTROLLERS])
+    return out
+
+
 def train_and_evaluate(params: dict[str, Any], cases: list[str], root: Path, group: str, metrics_group: str,
-                       checkpoint_dir: Path, source: str = "params.yaml") -> dict[str, Any]:
+                       checkpoint_dir: Path, source: str = "params.yaml", beyond: bool = False) -> dict[str, Any]:
     """Train ``cases`` × ``train.seeds`` as one batch, write their models and curves below ``group``
     of each output directory (the metrics below ``metrics_group``), evaluate each case; returns this
     worker's timings (s) and counts."""
@@ -90,6 +100,12 @@ def train_and_evaluate(params: dict[str, Any], cases: list[str], root: Path, gro
         ev.training_steps_per_s = None
         write_outputs(ev, root, group, metrics_group)
         log.info("%s %s: td7 %s", group, case, ev.compact_metrics().get("td7"))
+        if beyond:  # the same models on wider ranges: the evaluation directory only, no DVC metrics
+            ev = evaluate_case(case, beyond_params(params), root=root, models_dir=root / "models" / group,
+                               references=references, source=source)
+            ev.training_steps_per_s = None
+            write_outputs(ev, root, f"{group}/{BEYOND_DIR}", dvc_views=False)
+            log.info("%s %s beyond the test ranges: td7 %s", group, case, ev.compact_metrics().get("td7"))
     t2 = time.perf_counter()
     return {"cases": cases, "members": len(members), "train_s": round(t1 - t0, 1), "evaluate_s": round(t2 - t1, 1),
             "env_steps_per_member": outcome.env_steps, "updates_per_member": max(outcome.training_steps),
@@ -114,8 +130,8 @@ def run_study(params: dict[str, Any], observation: str, root: Path = Path("."),
     log.info("%s: %d cases × %d seeds in %d worker process(es): %s", group, len(cfg.cases),
              len(params["train"]["seeds"]), len(groups), ["+".join(g) for g in groups])
     t0 = time.perf_counter()
-    jobs = [(params, g, root, group, observation, checkpoints / group / f"group_{i}_of_{len(groups)}", str(source))
-            for i, g in enumerate(groups)]
+    jobs = [(params, g, root, group, observation, checkpoints / group / f"group_{i}_of_{len(groups)}", str(source),
+             cfg.beyond) for i, g in enumerate(groups)]
     if len(groups) == 1:
         results = [train_and_evaluate(*jobs[0])]
     else:
@@ -126,7 +142,7 @@ def run_study(params: dict[str, Any], observation: str, root: Path = Path("."),
     for base in outputs:  # cases no longer in the study
         for stale in base.glob("*") if base.is_dir() else []:
             name = stale.name.removesuffix(".json")
-            if name not in cfg.cases and stale.name != STUDY_FILE:
+            if name not in cfg.cases and stale.name not in (STUDY_FILE, BEYOND_DIR):
                 shutil.rmtree(stale) if stale.is_dir() else stale.unlink()
     summary = {"observation": observation, "cases": list(cfg.cases), "seeds": list(params["train"]["seeds"]),
                "workers": results, "wall_s": round(wall, 1)}

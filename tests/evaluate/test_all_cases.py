@@ -1,4 +1,4 @@
-"""All 15 tremor cases evaluate with experiment=paper's settings on a reduced budget, and report."""
+"""All 15 tremor cases evaluate with experiment=paper_full's settings on a reduced budget, and report."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from pipeline.stages import report as report_stage
 
 @pytest.mark.slow
 def test_all_fifteen_cases_evaluate_and_report_with_paper_settings(tmp_path):
-    params = compose(["experiment=paper"])
+    params = compose(["experiment=paper_full"])
     assert len(params["cases"]) == 15
     params["data"]["subjects"] = [SUBJECT]
     params["evaluate"].update({"episodes_per_recording": 1, "gif_frames": 0, "bootstrap_reps": 200})  # the reduced budget
@@ -39,5 +39,5 @@ def test_all_fifteen_cases_evaluate_and_report_with_paper_settings(tmp_path):
     report = (tmp_path / "reports" / "report.md").read_text()
     for case in params["cases"]:  # the headline names the paper's layout
         assert f"| {case} | paper | TD7 (ours) |" in report, case
-    assert "Settings that differ from `experiment=paper` (" in report
+    assert "Settings that differ from `experiment=paper_full` (" in report
     assert "| SFE-SAA-SEIR-EFE | **Endrei et al. 2025 (published)** | 98.8 | 59.4 | 47.5 |" in report

@@ -1,4 +1,4 @@
-"""The report's header: the configuration named, and every setting that differs from experiment=paper."""
+"""The report's header: the configuration named, and every setting that differs from experiment=paper_full."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ def test_differences_list_changed_added_and_removed_settings():
 
 
 def test_the_paper_configuration_differs_from_itself_in_nothing():
-    paper = compose(["experiment=paper"])
+    paper = compose(["experiment=paper_full"])
     described = provenance.describe(paper)
     assert described.differences == []
     assert described.layout == "paper" and described.agent == "td7_paper"

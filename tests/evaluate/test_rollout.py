@@ -108,7 +108,7 @@ def test_config_defaults_equal_conf_yaml_and_unknown_keys_fail():
 
 
 def test_experiment_paper_evaluates_100_episodes_on_all_15_cases():
-    params = compose(["experiment=paper"])
+    params = compose(["experiment=paper_full"])
     assert typed(EvaluateConfig, params["evaluate"]).episodes_per_recording == 100
     assert len(params["cases"]) == 15
 

@@ -54,7 +54,7 @@ def test_evaluate_writes_metrics_episodes_and_plots(evaluated):
 
 def test_report_writes_markdown_figures_and_summary(evaluated):
     text = (evaluated / "reports" / "report.md").read_text()
-    # the header states the configuration and what differs from experiment=paper
+    # the header states the configuration and what differs from experiment=paper_full
     for fragment in ("actuator layout: **cuff**", "observation: **paper**", "agent: **td7_budget**",
                      f"training seeds: {list(SEEDS)}", "reward: form relative, w_suppression 1.0", "code revision: `",
                      "| `sim.exo.name` | cuff | paper |", "| `train.steps` | 120000 | 6000000 |"):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -10,7 +11,9 @@ import yaml
 
 from pipeline.config import CONF_DIR, compose
 from pipeline.errors import ConfigError, DataError
-from pipeline.sim.references import make_reference_parquet
+from pipeline.sim.observation import ObservationConfig
+from pipeline.sim.references import load_references, make_reference_parquet
+from pipeline.sim.vector_env import make_vector_env
 from pipeline.study.collect import Variant, study_variants, sweep_variants
 from pipeline.study.config import all_cases, study_config
 from pipeline.study.report import study_section, target_checks
@@ -25,7 +28,7 @@ def test_all_cases_are_the_papers_fifteen_in_the_presets_order():
     assert len(cases) == len(set(cases)) == 15
     assert cases[:4] == ["SFE", "SAA", "SEIR", "EFE"] and cases[-1] == "SFE-SAA-SEIR-EFE"
     assert compose()["study"]["cases"] == cases
-    assert yaml.safe_load((CONF_DIR / "experiment" / "paper.yaml").read_text())["cases"] == cases
+    assert yaml.safe_load((CONF_DIR / "experiment" / "paper_full.yaml").read_text())["cases"] == cases
 
 
 def test_experiment_study_runs_the_study_stages_only():
@@ -35,6 +38,25 @@ def test_experiment_study_runs_the_study_stages_only():
     assert compose(["cases=[]", "study.observations=[paper,sensor]",  # nothing else differs
                     "evaluate.controllers=[td7,none,oracle,classical,predictive]"]) == params
     assert compose()["study"]["observations"] == []  # the default pipeline has no study stage
+
+
+def test_experiment_paper_is_the_papers_environment_through_the_study_with_the_default_agent():
+    paper, default = compose(["experiment=paper"]), compose()
+    env = paper["sim"]["env"]
+    assert paper["cases"] == [] and paper["study"]["observations"] == ["paper"] and paper["study"]["cases"] == all_cases()
+    assert paper["sim"]["exo"]["name"] == "paper" and env["reward"]["form"] == "paper"
+    observation = {k: env["observation"][k] for k in ("mode", "force_history", "tremor_history", "pose_history", "slow_torque")}
+    expected = ObservationConfig.paper()
+    assert observation == {k: getattr(expected, k) for k in observation}
+    references = load_references([make_reference_parquet(Path(tempfile.mkdtemp()))])
+    assert make_vector_env(references, paper["sim"], 1, case="EFE").single_observation_space.shape == (80,)
+    agent = paper["agent"]
+    assert (agent["per_group_replay"], agent["noise_decay"], agent["noise_type"], agent["weight_decay"]) == (True, True, "pink", 1e-7)
+    for key in ("zs_dim", "critic_hidden", "actor_hidden", "lr", "discount"):  # the default agent's sizes
+        assert agent[key] == default["agent"][key], key
+    assert agent["bc_weight"] == 0 and paper["train"]["teacher"] == "none" and paper["train"]["steps"] == default["train"]["steps"]
+    full = compose(["experiment=paper_full"])
+    assert full["sim"]["env"] == env and full["agent"]["zs_dim"] == 300 and full["train"]["steps"] == 6_000_000
 
 
 @pytest.mark.parametrize("override, message", [
@@ -62,26 +84,42 @@ def test_deal_gives_every_case_once_to_non_empty_groups():
         assert max(map(len, groups)) - min(map(len, groups)) <= 1
 
 
-def _summary(case: str, iqm: dict[str, dict[str, float]]) -> dict:
-    return {"case": case, "statistics": {"iqm": {c: {k: {"iqm": v, "ci_low": v, "ci_high": v, "n": 1}
-                                                     for k, v in m.items()} for c, m in iqm.items()}}}
+def _summary(case: str, iqm: dict[str, dict[str, float]], p_over_classical: float | None = None) -> dict:
+    stats = {"iqm": {c: {k: {"iqm": v, "ci_low": v, "ci_high": v, "n": 1} for k, v in m.items()} for c, m in iqm.items()}}
+    if p_over_classical is not None:
+        stats["improvement"] = {"td7_over_classical": {"power_reduction_pct": {"p": p_over_classical}}}
+    return {"case": case, "statistics": stats}
 
 
-def test_target_checks_single_axis_and_several_axes():
-    good = _summary("EFE", {"td7": {"power_reduction_pct": 92.0, "voluntary_deviation_deg": 0.8},
-                            "oracle": {"power_reduction_pct": 98.0, "voluntary_deviation_deg": 0.4},
-                            "classical": {"power_reduction_pct": 90.0, "voluntary_deviation_deg": 1.0}})
-    assert all(target_checks("EFE", "paper", good).values())
-    assert len(target_checks("EFE", "sensor", good)) == 2  # the oracle and classical-deviation targets are the paper mode's
-    short = _summary("EFE", {"td7": {"power_reduction_pct": 88.0, "voluntary_deviation_deg": 0.8},
-                             "oracle": {"power_reduction_pct": 98.0, "voluntary_deviation_deg": 0.4},
-                             "classical": {"power_reduction_pct": 90.0, "voluntary_deviation_deg": 1.0}})
+EFE_GOOD = {"td7": {"power_reduction_pct": 92.0, "power_reduction_pct_EFE": 92.0, "voluntary_deviation_deg": 0.8},
+            "oracle": {"power_reduction_pct": 98.0, "voluntary_deviation_deg": 0.4},
+            "classical": {"power_reduction_pct": 90.0, "voluntary_deviation_deg": 1.0}}
+
+
+def test_target_checks_paper_observation():
+    checks = target_checks("EFE", "paper", _summary("EFE", EFE_GOOD))
+    assert checks == {"nothing amplified": True, "≤ 1°": True, "≥ classical": True, "≥ 90% of oracle": True}
+    short = _summary("EFE", {**EFE_GOOD, "td7": {"power_reduction_pct": 88.0, "power_reduction_pct_EFE": 88.0,
+                                                  "voluntary_deviation_deg": 1.2}})
     checks = target_checks("EFE", "paper", short)
-    assert not checks["≥ classical"] and not checks["≥ 90% of oracle"] and checks["≤ 1°"]
+    assert not checks["≥ classical"] and not checks["≥ 90% of oracle"] and not checks["≤ 1°"]
+    assert "≥ 90% of oracle" not in target_checks("SAA-EFE", "paper", _summary("SAA-EFE", EFE_GOOD))  # single axes only
+
+
+def test_target_checks_sensor_observation_use_the_paired_probability_and_classicals_deviation():
+    checks = target_checks("EFE", "sensor", _summary("EFE", EFE_GOOD, p_over_classical=0.7))
+    assert checks == {"nothing amplified": True, "≤ 1°": True, "P(> classical) ≥ 0.6": True, "deviation ≤ classical": True}
+    checks = target_checks("EFE", "sensor", _summary("EFE", EFE_GOOD, p_over_classical=0.55))
+    assert checks["P(> classical) ≥ 0.6"] is False  # its IQM above classical's is not enough
+    assert target_checks("EFE", "sensor", _summary("EFE", EFE_GOOD))["P(> classical) ≥ 0.6"] is None  # not evaluated
+    worse = _summary("EFE", {**EFE_GOOD, "classical": {"power_reduction_pct": 90.0, "voluntary_deviation_deg": 0.7}}, 0.7)
+    assert target_checks("EFE", "sensor", worse)["deviation ≤ classical"] is False
+
+
+def test_target_checks_any_amplified_axis_fails_the_case():
     amplified = _summary("SAA-EFE", {"td7": {"power_reduction_pct_SAA": -3.0, "power_reduction_pct_EFE": 90.0}})
-    assert target_checks("SAA-EFE", "paper", amplified) == {"no axis amplified": False}
-    missing = _summary("EFE", {"td7": {"power_reduction_pct": 92.0, "voluntary_deviation_deg": 0.8}})
-    assert target_checks("EFE", "sensor", missing)["≥ classical"] is None
+    assert target_checks("SAA-EFE", "paper", amplified)["nothing amplified"] is False
+    assert target_checks("SAA-EFE", "sensor", amplified)["nothing amplified"] is False
 
 
 def test_experiment_residual_is_the_study_with_the_residual_and_reward_switches_only():
@@ -126,6 +164,10 @@ def test_study_writes_every_case_and_seed_of_each_mode(studied):
             assert set(headline) == {"td7", "oracle", "classical", "predictive"}
             assert (root / "plots" / "study" / obs / case / "td7.csv").is_file()
             assert (root / "dvclive" / "study" / obs / f"{case}.json").is_file()
+            beyond = json.loads((root / "evaluation" / "study" / obs / "beyond" / case / "summary.json").read_text())
+            assert beyond["ranges"] == "beyond" and set(beyond["statistics"]["iqm"]) == {"td7", "none", "classical", "predictive"}
+            # the oracle, privileged, is not evaluated beyond the test ranges
+            assert not (root / "metrics" / obs / "beyond").exists()  # DVC's metrics: the test ranges' only
     assert not any((root / "checkpoints").rglob("state.pt"))  # removed once the models are written
 
 
@@ -150,6 +192,10 @@ def test_study_report_has_a_row_per_case_and_controller_and_its_figures(studied,
     for name in ("study_suppression.png", "study_suppression_paper.png", "study_suppression_sensor.png"):
         assert (tmp_path / name).stat().st_size > 1000
     assert "training" in text and "min wall" in text  # where the time went
+    assert "### Beyond the test ranges" in text
+    for obs in ("paper", "sensor"):
+        assert variants[obs].beyond is not None and sorted(variants[obs].beyond.metrics) == sorted(CASES)
+        assert f"| SAA-EFE | {obs} | " in text.split("### Beyond the test ranges")[1]
 
 
 def test_a_missing_case_is_a_clear_error(studied, tmp_path):

@@ -24,7 +24,7 @@ def test_unknown_train_key_is_rejected_with_its_name():
 
 
 def test_experiment_paper_is_the_papers_budget():
-    params = compose(["experiment=paper"])
+    params = compose(["experiment=paper_full"])
     cfg = typed(TrainConfig, params["train"])
     assert cfg.steps == 6_000_000 and cfg.num_envs == 8
 
