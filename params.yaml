@@ -109,7 +109,7 @@ sim:
     residual_scale: 0.5
     residual_tremor_ref: 0.0
     observation: {mode: paper, force_history: 3, tremor_history: 6, pose_history: 2, sensor_history: 4,
-      angle_noise_deg: 0.5, rate_noise: 0.02, slow_torque: true, tremor_estimate: false}
+      angle_noise_deg: 0.5, rate_noise: 0.02, slow_torque: true, tremor_estimate: true}
     reward:
       form: relative
       relative:
@@ -209,8 +209,8 @@ agent: {zs_dim: 32, encoder_hidden: 32, critic_hidden: 32, actor_hidden: 32, lr:
   discount: 0.5, target_update_interval: 250, policy_update_interval: 2, updates_per_transition: 0.25,
   lap_alpha: 0.4, lap_min_priority: 1.0, buffer_size: 1000000, batch_size: 128, per_group_replay: false,
   group_capacity: 250000, batch_per_group: 128, exploration_noise: 0.1, noise_type: gaussian, pink_beta: 1.0,
-  target_policy_noise: 0.2, target_noise_clip: 0.5, noise_decay: false, start_steps: 4000, bc_weight: 0.0,
-  bc_anneal_steps: 0, bc_floor: 0.0, demo_noise: 0.1, use_checkpoints: true, checkpoint_reset_weight: 0.9,
+  target_policy_noise: 0.2, target_noise_clip: 0.5, noise_decay: false, start_steps: 4000, bc_weight: 3.0,
+  bc_anneal_steps: 0, bc_floor: 0.0, demo_noise: 0.1, use_checkpoints: false, checkpoint_reset_weight: 0.9,
   steps_before_checkpointing: 750000, max_eps_early: 1, max_eps_late: 20}
 train:
   seeds: [0, 1, 2]
@@ -225,8 +225,8 @@ train:
   reference_dir: processed/reference
   ranges: train
   assignment: cyclic
-  teacher: none
-  teacher_drift_weight: 0.0
+  teacher: oracle
+  teacher_drift_weight: 0.05
   generic_baseline: false
 evaluate:
   episodes_per_recording: 2

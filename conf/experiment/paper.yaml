@@ -39,3 +39,4 @@ agent:                    # the paper's changes to TD7 (docs/model.md §6), at t
   bc_weight: 0.0          # no teacher: the paper's agent learns from its reward alone
 train:
   teacher: none
+  teacher_drift_weight: 0.0

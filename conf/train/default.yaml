@@ -18,6 +18,6 @@ fallback_subjects: [endrei2025, virtual_01]  # the paper's recordings where impo
 reference_dir: processed/reference
 ranges: train
 assignment: cyclic    # every seed's env i plays the same recordings: the seeds' update bursts coincide
-teacher: none         # none | oracle | classical | predictive | baseline: its actions label the replay (agent.bc_weight)
-teacher_drift_weight: 0.0  # the oracle teacher's slow-torque balance β
+teacher: oracle       # none | oracle | classical | predictive | baseline: its actions label the replay (agent.bc_weight)
+teacher_drift_weight: 0.05  # the oracle teacher's slow-torque balance β (N·m² per deg²): less deviation for a little less suppression
 generic_baseline: false  # also train the seeds on the generic tremor ranges (models/<case>/generic/; experiment=patient)

@@ -98,11 +98,12 @@ def _axis_frame(seed_dir: Path, metric: str, axes: list[str]) -> pd.DataFrame:
 
 def read_case(live_dir: str | Path, case: str, axes: str | None = None) -> CaseCurves | None:
     """The training curves of ``case`` under ``live_dir`` (the train stage's ``--live``), or None when
-    that case has no seed directories there. ``axes``: the tremor axes the case stood for, joined
-    by '-' (case auto: the patient's; None: the case itself)."""
+    that case has no seed directories there, or no seed finished a training episode (a budget shorter
+    than an episode logs no curve). ``axes``: the tremor axes the case stood for, joined by '-' (case
+    auto: the patient's; None: the case itself)."""
     case_dir = Path(live_dir) / case
     seeds = _seed_dirs(case_dir) if case_dir.is_dir() else {}
-    if not seeds:
+    if not any((d / "plots" / "metrics" / SUPPRESSION_METRIC).is_dir() for d in seeds.values()):
         return None
     axes = (axes or case).split("-")
     suppression, deviation = {}, {}
@@ -212,6 +213,8 @@ def training_section(live_dir: str | Path, cases: list[str], out_dir: str | Path
     for case in cases:
         curves = read_case(live_dir, case, (case_axes or {}).get(case))
         if curves is None:
+            if (Path(live_dir) / case).is_dir() and _seed_dirs(Path(live_dir) / case):
+                lines += [f"- Case {case}: no training episode ended within the budget, so no curve was logged.", ""]
             continue
         file = f"training_curves_{case}.png"
         figure_training_curves(curves, Path(out_dir) / file, default_steps)

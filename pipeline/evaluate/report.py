@@ -22,18 +22,34 @@ import pandas as pd  # noqa: E402
 
 from pipeline.arm import JOINTS  # noqa: E402
 
-#: Endrei et al. 2025, the authors' logs (docs/model.md §7): their metrics, their way.
+#: Endrei et al. 2025, the authors' published evaluation logs of all 15 cases (their repository's Evaluation_logs,
+#: the final "EVALUATION METRICS" block; docs/model.md §7): their metrics, computed their way. The angle and
+#: total-amplitude lines are printed as changes; a reduction is positive here.
 PAPER_PUBLISHED: dict[str, dict[str, Any]] = {
-    "EFE": {"torque_reduced_pct": 99.5, "hand_reduced_pct": 65.4, "hand_mean_reduction_pct": 80.1,
-            "angle": {"EFE": 74.2}},
-    "SAA": {"torque_reduced_pct": 57.0, "hand_reduced_pct": 19.5, "hand_mean_reduction_pct": 31.7,
-            "angle": {"SAA": 33.1}},
-    "SEIR": {"torque_reduced_pct": 83.3, "hand_reduced_pct": 9.6, "hand_mean_reduction_pct": 34.6,
-             "angle": {"SEIR": 28.8}},
-    "SFE": {"torque_reduced_pct": 79.1, "hand_reduced_pct": 11.5, "hand_mean_reduction_pct": 32.8,
-            "angle": {"SFE": 24.3}},
+    "SFE": {"torque_reduced_pct": 79.1, "hand_reduced_pct": 11.5, "hand_mean_reduction_pct": 32.8, "angle": {"SFE": 24.3}},
+    "SAA": {"torque_reduced_pct": 57.0, "hand_reduced_pct": 19.5, "hand_mean_reduction_pct": 31.7, "angle": {"SAA": 33.1}},
+    "SEIR": {"torque_reduced_pct": 83.3, "hand_reduced_pct": 9.6, "hand_mean_reduction_pct": 34.6, "angle": {"SEIR": 28.8}},
+    "EFE": {"torque_reduced_pct": 99.5, "hand_reduced_pct": 65.4, "hand_mean_reduction_pct": 80.1, "angle": {"EFE": 74.2}},
+    "SFE-SAA": {"torque_reduced_pct": 84.0, "hand_reduced_pct": 40.9, "hand_mean_reduction_pct": 40.8,
+                "angle": {"SFE": 25.2, "SAA": 31.8}},
+    "SFE-SEIR": {"torque_reduced_pct": 83.0, "hand_reduced_pct": 15.8, "hand_mean_reduction_pct": 36.8,
+                 "angle": {"SFE": 28.6, "SEIR": 12.0}},
+    "SFE-EFE": {"torque_reduced_pct": 99.6, "hand_reduced_pct": 58.4, "hand_mean_reduction_pct": 57.4,
+                "angle": {"SFE": 46.8, "EFE": 72.1}},
+    "SAA-SEIR": {"torque_reduced_pct": 87.2, "hand_reduced_pct": 1.7, "hand_mean_reduction_pct": 30.2,
+                 "angle": {"SAA": 28.1, "SEIR": 26.4}},
     "SAA-EFE": {"torque_reduced_pct": 99.4, "hand_reduced_pct": 88.1, "hand_mean_reduction_pct": 58.5,
                 "angle": {"SAA": 33.5, "EFE": 80.3}},
+    "SEIR-EFE": {"torque_reduced_pct": 99.5, "hand_reduced_pct": 49.1, "hand_mean_reduction_pct": 50.5,
+                 "angle": {"SEIR": 17.1, "EFE": 66.7}},
+    "SFE-SAA-SEIR": {"torque_reduced_pct": 82.7, "hand_reduced_pct": 16.5, "hand_mean_reduction_pct": 38.1,
+                     "angle": {"SFE": 33.7, "SAA": 4.1, "SEIR": 3.1}},
+    "SFE-SAA-EFE": {"torque_reduced_pct": 99.4, "hand_reduced_pct": 87.8, "hand_mean_reduction_pct": 55.2,
+                    "angle": {"SFE": 16.5, "SAA": 32.2, "EFE": 55.3}},
+    "SFE-SEIR-EFE": {"torque_reduced_pct": 99.4, "hand_reduced_pct": 51.4, "hand_mean_reduction_pct": 46.3,
+                     "angle": {"SFE": 30.3, "SEIR": 8.2, "EFE": 55.6}},
+    "SAA-SEIR-EFE": {"torque_reduced_pct": 99.2, "hand_reduced_pct": 65.6, "hand_mean_reduction_pct": 62.4,
+                     "angle": {"SAA": 30.5, "SEIR": 26.0, "EFE": 64.7}},
     "SFE-SAA-SEIR-EFE": {"torque_reduced_pct": 98.8, "hand_reduced_pct": 59.4, "hand_mean_reduction_pct": 47.5,
                          "angle": {"SFE": 15.5, "SAA": 14.2, "SEIR": 13.9, "EFE": 45.6}},
 }

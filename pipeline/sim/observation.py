@@ -71,7 +71,7 @@ class ObservationConfig:
     angle_noise_deg: float = 0.5  # 1σ measurement noise of a joint angle, deg
     rate_noise: float = 0.02  # 1σ measurement noise of a joint rate, rad/s
     slow_torque: bool = True  # the low-passed exoskeleton torque block (module docstring)
-    tremor_estimate: bool = False  # sensor mode: the estimated tremor torque's history (module docstring)
+    tremor_estimate: bool = True  # sensor mode: the estimated tremor torque's history (module docstring)
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:

@@ -51,13 +51,13 @@ class TrainConfig:
     episodes end at the same steps and TD7's update bursts, which follow episode ends, coincide:
     one batched update serves every seed. With ``random`` each seed draws its own recordings and
     the bursts fall apart (measured: 2.5 × the batched updates for three seeds)."""
-    teacher: str = "none"
+    teacher: str = "oracle"
     """A baseline whose actions at the states the agent visits are stored beside them, for the
     agent's behaviour-cloning term (``agent.bc_weight``), and which acts during the warm-up
     (``agent.start_steps``): ``none``, ``oracle`` (privileged: the coming step's tremor torque and
     the true geometry; a teacher in simulation only), ``classical``, ``predictive``, or ``baseline``
     (the observation mode's own: classical with the sensor observation, predictive with the paper one)."""
-    teacher_drift_weight: float = 0.0
+    teacher_drift_weight: float = 0.05
     """The oracle teacher's slow-torque balance β (``OracleController``)."""
     generic_baseline: bool = False
     """With a patient's tremor (``sim.tremor.source: patient``): also train every seed on the generic

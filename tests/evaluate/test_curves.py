@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import shutil
+
 from pathlib import Path
 
 import numpy as np
@@ -86,6 +88,11 @@ def test_case_without_logs_is_none_and_a_broken_log_names_its_file(tmp_path):
     broken.unlink()
     with pytest.raises(DataError, match="missing"):
         C.read_case(live, "EFE")
+    for seed_dir in (live / "EFE").iterdir():  # a budget shorter than an episode: seeds, no curves
+        shutil.rmtree(seed_dir / "plots")
+    assert C.read_case(live, "EFE") is None
+    text = C.training_section(live, ["EFE"], tmp_path)
+    assert "Case EFE: no training episode ended within the budget" in text
 
 
 def test_report_stage_carries_the_training_curves_of_a_logged_case(evaluated, tmp_path):

@@ -34,4 +34,5 @@ def test_the_sensor_observation_estimates_the_past_tremor_torque_from_angles_rat
     estimate, truth = np.array(estimate)[20:], np.array(truth)[20:]  # past the high-pass's start
     assert np.corrcoef(estimate.ravel(), truth.ravel())[0, 1] > 0.85
     assert 0.7 < estimate.std() / truth.std() < 1.4
-    assert "tremor_estimate" not in make_vector_env(refs, {"env": {"observation": {"mode": "sensor"}}}, 1).obs_buffer.blocks
+    off = {"env": {"observation": {"mode": "sensor", "tremor_estimate": False}}}
+    assert "tremor_estimate" not in make_vector_env(refs, off, 1).obs_buffer.blocks

@@ -180,7 +180,8 @@ def test_paper_preset_has_80_values_and_every_layout_names_each_column(refs):
         assert len(names) == obs.shape[1] == env.single_observation_space.shape[0]
         assert len(set(names)) == len(names) and obs.dtype == np.float32
     assert "angle[t].EFE" in names and "mask.EFE" in names
-    assert not any(n.startswith(("tremor", "joint", "cable")) for n in names)  # sensor: no privileged data
+    assert not any(n.startswith(("tremor[", "joint", "cable")) for n in names)  # sensor: no privileged data
+    assert "tremor_estimate[t-1].EFE" in names  # the device's own estimate, from its IMUs and load cells
 
 
 def test_sensor_observation_is_the_noisy_measured_pose(refs):

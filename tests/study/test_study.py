@@ -133,6 +133,9 @@ def test_experiment_residual_is_the_study_with_the_residual_and_reward_switches_
     study["sim"]["env"]["reward"]["form"] = "paper"
     for key in ("w_drift", "unwanted_scale"):
         study["sim"]["env"]["reward"]["paper"][key] = reward["paper"][key]
+    assert (residual["agent"]["bc_weight"], residual["train"]["teacher"]) == (0.0, "none")  # the residual as measured
+    study["agent"].update(bc_weight=0.0, use_checkpoints=True)
+    study["train"].update(teacher="none", teacher_drift_weight=0.0)
     assert residual == study
 
 
@@ -222,3 +225,12 @@ def test_sweep_job_directories_group_by_observation_mode(studied, tmp_path):
     for obs, v in variants.items():
         assert isinstance(v, Variant) and sorted(v.metrics) == sorted(CASES)
         assert v.metrics["EFE"] == study_variants(root, [obs], ["EFE"])[obs].metrics["EFE"]
+
+
+def test_the_authors_logged_figures_cover_all_fifteen_cases_per_tremor_axis():
+    from pipeline.evaluate.report import PAPER_PUBLISHED
+
+    assert list(PAPER_PUBLISHED) == all_cases()
+    for case, figures in PAPER_PUBLISHED.items():
+        assert list(figures["angle"]) == case.split("-")
+        assert all(0 <= figures[k] <= 100 for k in ("torque_reduced_pct", "hand_reduced_pct", "hand_mean_reduction_pct"))

@@ -200,7 +200,7 @@ def test_cyclic_assignment_makes_one_batched_update_serve_every_seed(tmp_path, a
     params = tiny_params(tmp_path, seeds=[0, 1, 2], assignment=assignment, steps=960)
     # every episode end is an assessment's end (TD7's early phase throughout): the late phase's
     # assessments of up to max_eps_late episodes end on each seed's own returns, apart by design
-    params["agent"]["steps_before_checkpointing"] = 10**6
+    params["agent"].update(use_checkpoints=True, steps_before_checkpointing=10**6)
     # eight recordings, of 53 and 61 steps: seeds that draw their own recordings end episodes apart
     refs = load_references([make_reference_parquet(tmp_path, "S02", takes=2, n_steps=(53, 61))])
     setup = build([Member("EFE", s) for s in (0, 1, 2)], params, refs)

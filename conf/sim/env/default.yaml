@@ -20,7 +20,7 @@ observation:
   angle_noise_deg: 0.5    # 1σ IMU joint-angle noise, deg
   rate_noise: 0.02        # 1σ IMU joint-rate noise, rad/s
   slow_torque: true       # observe the low-passed exoskeleton torque (as K⁻¹·s in deg): the drift term's state
-  tremor_estimate: false  # sensor mode: the tremor torque the device estimates from its IMUs and load cells (history tremor_history)
+  tremor_estimate: true   # sensor mode: the tremor torque the device estimates from its IMUs and load cells (history tremor_history)
 reward:                   # pipeline/sim/reward.py
   form: relative          # relative: each case against its own tremor (ours) | paper: eq. 12–17, repaired
   relative:               # per step: suppression − drift − unwanted − force − smooth, each against the free twin
