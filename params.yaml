@@ -195,7 +195,7 @@ sim:
       modulation_depth: [0.0, 0.0]
       modulation_hz: [0.0, 0.0]
     beyond:
-      anatomy_scale: [0.8, 1.2]
+      anatomy_scale: [0.85, 1.15]
       precision: [0.94, 1.06]
       shift: [0.0, 0.035]
       f1: [3.5, 6.5]

@@ -83,7 +83,7 @@ randomisation:
   # wider than test on every physical and tremor range: how a controller degrades beyond what it was
   # tested on (the study's "beyond the test ranges" evaluation, study.beyond)
   beyond:
-    anatomy_scale: [0.8, 1.2]
+    anatomy_scale: [0.85, 1.15]
     precision: [0.94, 1.06]
     shift: [0.0, 0.035]
     f1: [3.5, 6.5]

@@ -99,15 +99,17 @@ def target_checks(case: str, observation: str, summary: Mapping[str, Any]) -> di
 
 
 def targets_table(variants: Mapping[str, Variant]) -> str:
-    """One row per case and observation mode: TD7's figures beside the baselines', each target met or not."""
-    lines = ["| case | TD7 obs. | TD7 power %, deviation ° | oracle | classical | P(TD7 > classical) | targets |",
-             "|" + " --- |" * 7]
+    """One row per case and observation mode: TD7's figures beside the baselines', the probabilities that
+    it does better than classical and than predictive (which sees the paper observation's privileged
+    tremor torque) on a paired episode, each target met or not."""
+    lines = ["| case | TD7 obs. | TD7 power %, deviation ° | oracle | classical | P(TD7 > classical) "
+             "| P(TD7 > predictive) | targets |", "|" + " --- |" * 8]
     for obs, v in variants.items():
         for case, s in v.metrics.items():
             checks = target_checks(case, obs, s)
             marks = "; ".join(f"{k} {'**met**' if ok else '–' if ok is None else '**not met**'}" for k, ok in checks.items())
             lines.append(f"| {case} | {obs} | {_pair(s, 'td7')} | {_pair(s, 'oracle')} | {_pair(s, 'classical')} "
-                         f"| {R._fmt(_p(s, 'td7', 'classical'), 2)} | {marks} |")
+                         f"| {R._fmt(_p(s, 'td7', 'classical'), 2)} | {R._fmt(_p(s, 'td7', 'predictive'), 2)} | {marks} |")
     return "\n".join(lines)
 
 

@@ -37,7 +37,23 @@ def test_config_ranges_are_the_paper_table_and_yaml_equals_typed_defaults():
     assert load_physics() == cfg  # params.yaml is current
 
 
-@pytest.mark.parametrize("which", ["train", "test"])
+def test_beyond_ranges_contain_the_test_ranges_on_every_physical_and_tremor_range():
+    cfg = physics_config(compose()["sim"]).randomisation
+    assert cfg.beyond == RandomisationConfig().beyond
+    for name in ("anatomy_scale", "precision", "shift", "f1", "f2", "amplitude"):
+        (lo, hi), (test_lo, test_hi) = getattr(cfg.beyond, name), getattr(cfg.test, name)
+        assert lo <= test_lo and test_hi < hi, name
+
+
+def test_every_drawn_anatomy_is_positive_definite_even_far_beyond_the_ranges():
+    wide = dataclasses.replace(RandomisationRanges(), anatomy_scale=[0.8, 1.2])  # ~11 % of plain draws indefinite
+    rng = np.random.default_rng(0)
+    for _ in range(400):
+        d = sample_episode_params(rng, wide, 7)
+        assert all(np.linalg.eigvalsh(m).min() > 0 for m in (d.inertia, d.damping, d.stiffness))
+
+
+@pytest.mark.parametrize("which", ["train", "test", "beyond"])
 def test_draws_lie_inside_their_ranges(which):
     r: RandomisationRanges = getattr(RandomisationConfig(), which)
     rng = np.random.default_rng(0)
