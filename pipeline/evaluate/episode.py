@@ -9,7 +9,9 @@ import pandas as pd
 
 from pipeline.arm import JOINTS
 from pipeline.evaluate import metrics as M
-from pipeline.evaluate.config import EvaluateConfig
+from pipeline.evaluate import stats as S
+from pipeline.evaluate.config import KNOWN_CONTROLLERS, EvaluateConfig
+from pipeline.signal import band_power, power_reduction, voluntary_deviation_deg
 
 ACTUATORS = tuple(f"a{i}" for i in range(1, 8))
 #: Episodes shorter than this (steps) get no spectral metrics (a controller that diverged at once).
@@ -63,7 +65,7 @@ def lower_is_better(column: str) -> bool:
 def episode_metrics(ep: Episode, cfg: EvaluateConfig) -> dict[str, object]:
     """Flat dict of one episode's metrics (scalars; per-joint / per-actuator values as suffixed keys).
 
-    Definitions and units: ``pipeline.evaluate.metrics`` and docs/metrics.md.
+    Definitions and units: ``pipeline.signal``, ``pipeline.evaluate.metrics`` and docs/metrics.md.
     """
     fs = 1.0 / ep.dt
     band = tuple(cfg.tremor_band_hz)
@@ -74,9 +76,9 @@ def episode_metrics(ep: Episode, cfg: EvaluateConfig) -> dict[str, object]:
     if ep.steps < MIN_STEPS:  # diverged at once: nothing to measure; counted by ``diverged``
         return row
 
-    p_ctrl = M.band_power(ep.deviation, fs, band, cfg.welch_segment)
-    p_free = M.band_power(ep.deviation_free, fs, band, cfg.welch_segment)
-    pct, db = M.power_reduction(p_ctrl, p_free)
+    p_ctrl = band_power(ep.deviation, fs, band, cfg.welch_segment)
+    p_free = band_power(ep.deviation_free, fs, band, cfg.welch_segment)
+    pct, db = power_reduction(p_ctrl, p_free)
     for j in np.flatnonzero(mask):
         row[f"power_reduction_pct_{JOINTS[j]}"] = float(pct[j])
         row[f"power_change_db_{JOINTS[j]}"] = float(db[j])
@@ -86,8 +88,8 @@ def episode_metrics(ep: Episode, cfg: EvaluateConfig) -> dict[str, object]:
     row["hand_tremor_rms_mm"] = M.hand_tremor_rms_mm(ep.hand_pos, fs, band)
     row["hand_tremor_rms_free_mm"] = M.hand_tremor_rms_mm(ep.hand_pos_free, fs, band)
 
-    vol = M.voluntary_deviation_deg(ep.deviation, fs, cfg.voluntary_cutoff_hz)
-    vol_free = M.voluntary_deviation_deg(ep.deviation_free, fs, cfg.voluntary_cutoff_hz)
+    vol = voluntary_deviation_deg(ep.deviation, fs, cfg.voluntary_cutoff_hz)
+    vol_free = voluntary_deviation_deg(ep.deviation_free, fs, cfg.voluntary_cutoff_hz)
     row["voluntary_deviation_deg"] = float(vol.max())
     row["voluntary_deviation_free_deg"] = float(vol_free.max())
     for j, name in enumerate(JOINTS):
@@ -173,9 +175,6 @@ def seed_statistics(rows: pd.DataFrame, case: str, reps: int, seed: int) -> dict
     ``seed_medians_td7_generic`` the same for the generic-trained baseline where evaluated).
     The bootstrap generator of each figure is drawn from ``seed`` and the figure's position.
     """
-    from pipeline.evaluate import stats as S
-    from pipeline.evaluate.config import KNOWN_CONTROLLERS
-
     metrics = stat_metrics(case)
 
     def strata(group: pd.DataFrame, col: str, sign: float = 1.0) -> list[np.ndarray]:

@@ -16,7 +16,7 @@ import numpy as np
 from gymnasium.vector import VectorWrapper
 
 from pipeline.arm import JOINTS
-from pipeline.train.metrics import tremor_suppression, voluntary_rms_deg
+from pipeline.signal import tremor_power_reduction, voluntary_deviation_deg
 
 
 @dataclass
@@ -86,8 +86,9 @@ class EpisodeStats(VectorWrapper):
         names = [JOINTS[a] for a in self.axes]
         dev, dev_free = np.asarray(t.deviation), np.asarray(t.deviation_free)
         enough = len(dev) >= 16  # a diverged episode may be too short for a spectrum
-        supp = tremor_suppression(dev, dev_free, self.rate_hz, self.band) if enough else np.full(len(names), np.nan)
-        vol = voluntary_rms_deg(dev, self.rate_hz) if enough else np.full(len(names), np.nan)
+        nan = np.full(len(names), np.nan)
+        supp = tremor_power_reduction(dev, dev_free, self.rate_hz, self.band)[0] / 100.0 if enough else nan
+        vol = voluntary_deviation_deg(dev, self.rate_hz) if enough else nan
         return EpisodeSummary(
             env_index=i, group=t.group, length=len(t.rewards), episode_return=float(np.sum(t.rewards)),
             terms={k: float(np.mean(v)) for k, v in t.terms.items()},
