@@ -15,7 +15,8 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from pipeline.sim.anatomy import D_NOMINAL, I_NOMINAL, K_NOMINAL, JointDynamics, sample_anatomy  # noqa: E402
+from pipeline.body import D_NOMINAL, I_NOMINAL, K_NOMINAL  # noqa: E402
+from pipeline.sim.anatomy import JointDynamics, sample_anatomy  # noqa: E402
 from pipeline.sim.exo import CableExo, torques  # noqa: E402
 from pipeline.sim.randomisation import RandomisationRanges, sample_episode_params  # noqa: E402
 from pipeline.sim.tremor import TremorGenerator, axis_mask  # noqa: E402

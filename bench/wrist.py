@@ -274,7 +274,7 @@ def joint_path_bias(f: float, depth: float, seed: int, cfg: TremorIdentification
     mean modulation where the tremor is on (tremor.truth.yaml's ``amplitude_deg``)."""
     from pipeline.imu import virtual_subject as vs
     from pipeline.imu.formats import MOVEMENTS
-    from pipeline.sim.anatomy import D_NOMINAL, I_NOMINAL, K_NOMINAL
+    from pipeline.body import D_NOMINAL, I_NOMINAL, K_NOMINAL
 
     tremor = vs.VirtualTremor(frequency_hz=f, modulation_depth=depth)
     rng, rate = np.random.default_rng(seed), 100.0

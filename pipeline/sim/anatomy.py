@@ -18,59 +18,13 @@ discretisation is recomputed per environment whenever randomisation changes I, D
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 from scipy.linalg import expm
 
+from pipeline.body import D_NOMINAL, I_NOMINAL, K_NOMINAL
+
 N_DOF = 7
 STATE_DIM = 2 * N_DOF
-
-# fmt: off
-I_NOMINAL = np.array([
-    [ 0.269, 0.0,    0.0,    0.076, 0.0,    0.0,   -0.014],
-    [ 0.0,   0.196,  0.083,  0.0,  -0.002,  0.009,  0.0  ],
-    [ 0.0,   0.083,  0.079,  0.0,   0.0,    0.011,  0.0  ],
-    [ 0.076, 0.0,    0.0,    0.076, 0.0,    0.0,   -0.012],
-    [ 0.0,  -0.002,  0.0,    0.0,   0.002,  0.0,    0.0  ],
-    [ 0.0,   0.009,  0.011,  0.0,   0.0,    0.003,  0.0  ],
-    [-0.014, 0.0,    0.0,   -0.012, 0.0,    0.0,    0.003]])
-D_NOMINAL = np.array([
-    [0.756, 0.184, 0.020, 0.187, 0.0,   0.0,    0.0  ],
-    [0.184, 0.383, 0.267, 0.0,   0.0,   0.0,    0.0  ],
-    [0.020, 0.267, 0.524, 0.0,   0.0,   0.0,    0.0  ],
-    [0.187, 0.0,   0.0,   0.607, 0.0,   0.0,    0.0  ],
-    [0.0,   0.0,   0.0,   0.0,   0.021, 0.001,  0.008],
-    [0.0,   0.0,   0.0,   0.0,   0.001, 0.028, -0.003],
-    [0.0,   0.0,   0.0,   0.0,   0.008, -0.003, 0.082]])
-K_NOMINAL = np.array([
-    [10.80, 2.626, 0.279, 2.670, 0.0,   0.0,    0.0  ],
-    [2.626, 5.468, 3.821, 0.0,   0.0,   0.0,    0.0  ],
-    [0.279, 3.821, 7.486, 0.0,   0.0,   0.0,    0.0  ],
-    [2.670, 0.0,   0.0,   8.670, 0.0,   0.0,    0.0  ],
-    [0.0,   0.0,   0.0,   0.0,   0.756, 0.018,  0.291],
-    [0.0,   0.0,   0.0,   0.0,   0.018, 0.992, -0.099],
-    [0.0,   0.0,   0.0,   0.0,   0.291, -0.099, 2.920]])
-# fmt: on
-
-
-@dataclass
-class AnatomyConfig:
-    """Nominal anatomy matrices (7×7 nested lists): inertia kg·m², damping N·m·s/rad, stiffness N·m/rad."""
-
-    inertia: list[list[float]] = field(default_factory=lambda: I_NOMINAL.tolist())
-    damping: list[list[float]] = field(default_factory=lambda: D_NOMINAL.tolist())
-    stiffness: list[list[float]] = field(default_factory=lambda: K_NOMINAL.tolist())
-
-    def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(I, D, K) as [7, 7] float arrays; raises ValueError unless each is symmetric 7×7."""
-        out = []
-        for name, m in (("inertia", self.inertia), ("damping", self.damping), ("stiffness", self.stiffness)):
-            a = np.asarray(m, dtype=float)
-            if a.shape != (N_DOF, N_DOF) or not np.allclose(a, a.T):
-                raise ValueError(f"anatomy.{name} must be a symmetric {N_DOF}x{N_DOF} matrix, got shape {a.shape}")
-            out.append(a)
-        return out[0], out[1], out[2]
 
 
 def symmetric_scale(rng: np.random.Generator, scale_range: tuple[float, float], n: int) -> np.ndarray:

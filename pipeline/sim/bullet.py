@@ -21,8 +21,8 @@ import numpy as np
 import pybullet
 
 from pipeline.arm import JOINTS
+from pipeline.body import BodyConfig
 from pipeline.sim.exo import CableExo
-from pipeline.sim.kinematics import BodyConfig
 from pipeline.sim.physics import PhysicsConfig
 from pipeline.sim.urdf import build_urdf
 

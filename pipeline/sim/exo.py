@@ -35,11 +35,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pipeline.body import HAND_LENGTH
 from pipeline.sim.kinematics import (
     BODIES,
     BODY_COL,
     BODY_ORIGIN_ZERO,
-    HAND_LENGTH,
     JOINT_BODY,
     MOVES,
     N_COLUMNS,

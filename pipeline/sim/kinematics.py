@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pipeline.arm import ELBOW_CENTRE_ZERO, FOREARM_LENGTH, SHOULDER_CENTRE, UPPER_ARM_LENGTH, WRIST_CENTRE_ZERO
+from pipeline.body import HAND_LENGTH
 
 BODIES: tuple[str, ...] = ("torso", "upper_arm", "forearm", "hand", "forearm_cuff")
 #: Index into BODIES of the segment each joint moves first (whose origin is the joint's centre).
@@ -37,20 +38,10 @@ FOREARM_BODIES = (2, 4)
 _ORIGIN_DEPTH = (0, 1, 2, 3, 2)
 #: Body frame origins at the zero pose, [5, 3] m in T.
 BODY_ORIGIN_ZERO = np.stack([np.zeros(3), SHOULDER_CENTRE, ELBOW_CENTRE_ZERO, WRIST_CENTRE_ZERO, ELBOW_CENTRE_ZERO])
-#: Hand length wrist → fingertip, m (not in docs/model.md §2; ≈ 0.108 × 1.76 m stature, Winter 2009).
-HAND_LENGTH = 0.19
 #: Centre of mass from the proximal joint, fraction of segment length (Plagenhoef 1983; docs/model.md §2).
 COM_FRACTION = {"upper_arm": 0.436, "forearm": 0.430, "hand": 0.468}
 
 _EX, _EY, _EZ = np.eye(3)
-
-
-@dataclass
-class BodyConfig:
-    """The modelled person: body mass (kg; segment masses are fractions of it) and hand length (m)."""
-
-    mass: float = 81.5
-    hand_length: float = HAND_LENGTH
 
 
 @dataclass

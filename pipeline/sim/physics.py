@@ -12,10 +12,9 @@ from pathlib import Path
 from typing import Any
 
 from pipeline.config import PARAMS_FILE, load_params, section, typed
+from pipeline.body import AnatomyConfig, BodyConfig
 from pipeline.errors import ConfigError
-from pipeline.sim.anatomy import AnatomyConfig
 from pipeline.sim.exo import CableExo, ExoLayoutConfig
-from pipeline.sim.kinematics import BodyConfig
 from pipeline.sim.randomisation import RandomisationConfig
 from pipeline.sim.tremor import TremorConfig, TremorGenerator
 

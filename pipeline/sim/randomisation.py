@@ -13,7 +13,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pipeline.arm import N_JOINTS
-from pipeline.sim.anatomy import D_NOMINAL, I_NOMINAL, K_NOMINAL, symmetric_scale
+from pipeline.body import D_NOMINAL, I_NOMINAL, K_NOMINAL
+from pipeline.sim.anatomy import symmetric_scale
 from pipeline.sim.tremor import PatientSpread, PatientTremor, TremorParams
 
 

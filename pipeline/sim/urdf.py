@@ -17,8 +17,9 @@ from __future__ import annotations
 import numpy as np
 
 from pipeline.arm import FOREARM_LENGTH, JOINT_RANGE_DEG, SHOULDER_CENTRE, UPPER_ARM_LENGTH
+from pipeline.body import BodyConfig
 from pipeline.sim.exo import CableExo
-from pipeline.sim.kinematics import BODIES, COM_FRACTION, JOINT_AXIS_LOCAL, BodyConfig
+from pipeline.sim.kinematics import BODIES, COM_FRACTION, JOINT_AXIS_LOCAL
 
 #: Segment mass, fraction of body mass (Plagenhoef 1983, male; docs/model.md §2).
 MASS_FRACTION = {"upper_arm": 0.0325, "forearm": 0.0187, "hand": 0.0065}

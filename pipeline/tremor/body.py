@@ -13,11 +13,10 @@ from pathlib import Path
 import numpy as np
 
 from pipeline import arm
+from pipeline.body import AnatomyConfig, BodyConfig
 from pipeline.config import typed
 from pipeline.errors import ConfigError
 from pipeline.imu.formats import SubjectSpec
-from pipeline.sim.anatomy import AnatomyConfig
-from pipeline.sim.kinematics import BodyConfig
 
 
 def inertia_scale(spec: SubjectSpec, model_mass_kg: float) -> float:

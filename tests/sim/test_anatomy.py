@@ -7,11 +7,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from pipeline.arm import JOINTS
+from pipeline.body import D_NOMINAL, I_NOMINAL, K_NOMINAL, AnatomyConfig
 from pipeline.sim.anatomy import (
-    D_NOMINAL,
-    I_NOMINAL,
-    K_NOMINAL,
-    AnatomyConfig,
     JointDynamics,
     continuous_system,
     frequency_response,

@@ -8,10 +8,11 @@ import pytest
 import yaml
 
 from pipeline.arm import JOINTS
+from pipeline.body import BodyConfig
 from pipeline.config import CONF_DIR
 from pipeline.sim.bullet import ArmScene
 from pipeline.sim.exo import CableExo, ExoLayoutConfig
-from pipeline.sim.kinematics import BODIES, BodyConfig, forward_kinematics
+from pipeline.sim.kinematics import BODIES, forward_kinematics
 from pipeline.sim.physics import physics_config
 from pipeline.sim.urdf import MASS_FRACTION
 

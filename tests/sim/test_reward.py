@@ -138,7 +138,7 @@ def test_drift_is_bounded_and_penalises_a_constant_bias_more_than_a_zero_mean_to
 
 
 def _stiffness():
-    from pipeline.sim.anatomy import K_NOMINAL
+    from pipeline.body import K_NOMINAL
 
     return K_NOMINAL
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline.sim.anatomy import D_NOMINAL, I_NOMINAL, K_NOMINAL
+from pipeline.body import D_NOMINAL, I_NOMINAL, K_NOMINAL
 from pipeline.tremor.identify import RecordingAngles, TooShort, TremorIdentificationConfig, check_recording, identify, joint_torques
 from pipeline.tremor.spectral import spectral_peak
 
