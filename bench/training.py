@@ -38,10 +38,10 @@ from pipeline.sim.baselines import make_controller
 from pipeline.sim.references import load_references, make_reference_parquet, movement_groups
 from pipeline.sim.vector_env import make_vector_env
 from pipeline.train.assess import ScriptedPolicy, assess, summary
-from pipeline.train.config import TrainConfig
+from pipeline.train.config import TrainConfig, case_axes, reference_files
 from pipeline.train.episodes import EpisodeStats
 from pipeline.train.export import CONTROLLER_FILE, write_model_dir
-from pipeline.train.run import case_axes, case_members, reference_files, train, train_members
+from pipeline.train.run import case_members, train, train_members
 from tests.agent.reference_td7 import ReferenceTD7
 
 

@@ -27,9 +27,14 @@ from pathlib import Path
 from typing import Any
 
 import hydra
+import yaml
+from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from pipeline.config import CONF_DIR
+from pipeline.evaluate.run import evaluate_case, jsonable, write_outputs
+from pipeline.io import write_json, write_text
+from pipeline.train.case import train_case
 
 log = logging.getLogger(__name__)
 
@@ -54,21 +59,15 @@ def job_params(cfg: DictConfig, project: Path) -> dict[str, Any]:
 
 def run_job(params: dict[str, Any], out: Path, progress: bool = False) -> dict[str, Any]:
     """Train then evaluate every case of ``params['cases']`` into ``out``; writes and returns the result."""
-    import yaml
-
-    from pipeline.evaluate.run import evaluate_case, jsonable, write_outputs
-    from pipeline.io import write_json, write_text
-    from pipeline.stages import train as train_stage
-
     out.mkdir(parents=True, exist_ok=True)
     params_file = out / "params.yaml"
     write_text(yaml.safe_dump(params, sort_keys=False, default_flow_style=None, width=100), params_file)
     cases: dict[str, Any] = {}
     for case in params["cases"]:
         log.info("%s: training (seeds %s) into %s", case, params["train"].get("seeds"), out)
-        # the stage's own entry (same resolved config.yaml as `dvc repro`), with this job's directories
-        train_stage.train_case(case, params, out / "models", out / "checkpoints", out / "dvclive",
-                               source=params_file, progress=progress)
+        # the training stage's own call (same resolved config.yaml as `dvc repro`), with this job's directories
+        train_case(case, params, out / "models", out / "checkpoints", out / "dvclive",
+                   source=params_file, progress=progress)
         log.info("%s: evaluating", case)
         ev = evaluate_case(case, params, root=out, models_dir=out / "models", source=params_file, progress=progress)
         write_outputs(ev, out)
@@ -84,8 +83,6 @@ def run_job(params: dict[str, Any], out: Path, progress: bool = False) -> dict[s
 
 def job(cfg: DictConfig) -> float:
     """One sweep job (module docstring); returns its score (NaN when no case has one)."""
-    from hydra.core.hydra_config import HydraConfig
-
     hc = HydraConfig.get()
     out = Path(hc.runtime.output_dir)
     overrides = " ".join(hc.overrides.task) or "(no overrides)"

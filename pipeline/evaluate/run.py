@@ -32,14 +32,23 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from tqdm import tqdm
 
 from pipeline.arm import JOINTS
 from pipeline.config import section, typed
-from pipeline.errors import ConfigError
+from pipeline.errors import ConfigError, DataError
 from pipeline.evaluate import rollout
+from pipeline.evaluate.animation import episode_frames, write_gif
 from pipeline.evaluate.config import EvaluateConfig
-from pipeline.evaluate.controllers import TorchScriptController, model_path
+from pipeline.evaluate.controllers import ModelError, TorchScriptController, model_path
 from pipeline.evaluate.episode import ACTUATORS, Episode, episode_metrics, seed_statistics, summarise
+from pipeline.io import atomic_dir, write_json
+from pipeline.sim.baselines import OBSERVATION_NEEDED, make_controller
+from pipeline.sim.env_config import sim_parts
+from pipeline.sim.references import load_references
+from pipeline.sim.tremor import AUTO_CASE, axis_mask, load_patient_tremor, resolve_case
+from pipeline.train.config import TrainConfig
+from pipeline.train.config import reference_files as training_reference_files
 
 log = logging.getLogger(__name__)
 
@@ -98,8 +107,6 @@ def _round(x: float | None, digits: int) -> float | None:
 
 def training_seeds(params: dict[str, Any], source: str | Path = "params.yaml") -> list[int]:
     """``train.seeds``: the seeds whose trained controllers are evaluated."""
-    from pipeline.train.config import TrainConfig
-
     seeds = list(typed(TrainConfig, params.get("train") or {}, source, "train").seeds)
     if not seeds or len(set(seeds)) != len(seeds):
         raise ConfigError(source, f"train.seeds must be a non-empty list of distinct seeds, got {seeds}")
@@ -109,8 +116,6 @@ def training_seeds(params: dict[str, Any], source: str | Path = "params.yaml") -
 def training_speed(root: Path, case: str) -> float | None:
     """The training stage's last logged environment steps/s for ``case`` (``dvclive/<case>.json``,
     key ``train.steps_per_s``, the median over seeds); None if it is not there."""
-    import json
-
     path = root / "dvclive" / f"{case}.json"
     try:
         value = json.loads(path.read_text())["train"]["steps_per_s"]
@@ -122,9 +127,6 @@ def training_speed(root: Path, case: str) -> float | None:
 def reference_files(params: dict[str, Any], root: Path, source: str | Path) -> list[Path]:
     """The reference files the case was trained on: the training stage's own rule
     (``<root>/<train.reference_dir>/<subject>.parquet`` for ``train.subjects`` or ``data.subjects``)."""
-    from pipeline.train.config import TrainConfig
-    from pipeline.train.run import reference_files as training_reference_files
-
     cfg = typed(TrainConfig, params.get("train") or {}, source, "train")
     return training_reference_files(cfg, params, root)
 
@@ -135,9 +137,6 @@ def sim_for(controller: str, sim: Any) -> Any:
     classical controller reads only the sensor observation, the predictive one the paper's. Physics,
     randomisation and seeds are unchanged, so the episodes stay paired. ``sim``: the params.yaml
     section (parsed here) or SimParts (parsed once, reused: parsing costs ~1 s)."""
-    from pipeline.sim.baselines import OBSERVATION_NEEDED
-    from pipeline.sim.env_config import sim_parts
-
     parts = sim_parts(sim)
     env = dataclasses.replace(parts.env, assignment="fixed")
     if controller not in TRAINED_CONTROLLERS:  # the baselines command cable forces, alone
@@ -157,8 +156,6 @@ def build_controller(name: str, env: Any, case: str, models_dir: Path, train_see
     """A baseline of ``pipeline.sim.baselines`` or the trained controller ``name`` of ``train_seed``
     (a ModelError where it was trained for another case or other tremor axes than ``env.case``)."""
     if name in TRAINED_CONTROLLERS:
-        from pipeline.evaluate.controllers import ModelError
-
         assert train_seed is not None, "the trained controller needs its training seed"
         path = model_path(models_dir, case, train_seed, TRAINED_CONTROLLERS[name])
         ctrl = TorchScriptController(path, int(env.single_observation_space.shape[0]), env.f_max, env.config.action,
@@ -170,8 +167,6 @@ def build_controller(name: str, env: Any, case: str, models_dir: Path, train_see
         if trained_axes is not None and trained_axes != env.case:
             raise ModelError(ctrl.path, f"model was trained on tremor axes {trained_axes!r}, the evaluation's are {env.case!r}")
         return ctrl
-    from pipeline.sim.baselines import make_controller
-
     return make_controller(name, env)
 
 
@@ -221,14 +216,10 @@ def evaluate_case(
     progress: bool = False,
 ) -> Evaluation:
     """Run every controller of ``evaluate.controllers`` on ``case`` (module docstring)."""
-    from pipeline.sim.references import load_references
-
     cfg = typed(EvaluateConfig, section(params, "evaluate", source), source, "evaluate")
     if cfg.plot_episode >= cfg.episodes_per_recording:
         raise ConfigError(source, f"evaluate.plot_episode={cfg.plot_episode} must be < episodes_per_recording={cfg.episodes_per_recording}")
     try:
-        from pipeline.sim.env_config import sim_parts
-
         sim = sim_parts(params.get("sim", {}) or {})
     except ValueError as exc:
         raise ConfigError(source, f"sim: {exc}") from None
@@ -248,8 +239,6 @@ def evaluate_case(
     paired: dict[str, Episode] = {}  # the plotted episode of every controller and seed
     bar = None
     if progress:
-        from tqdm import tqdm
-
         total = sum(len(r) for r in runs.values()) * cfg.episodes_per_recording * len(refs)
         bar = tqdm(total=total, unit="ep", desc=f"evaluate {case}")
     animated = "td7" if "td7" in cfg.controllers else cfg.controllers[-1]
@@ -291,8 +280,6 @@ def resolved_axes(case: str, tremor: Any, source: str | Path = "params.yaml") ->
     """The tremor axes (joined by '-') that ``case`` stands for: itself, or for ``auto`` the
     patient's identified axes (``sim.tremor``, read once here); ConfigError naming ``source`` for
     an unknown axis or an ``auto`` without a patient's tremor."""
-    from pipeline.sim.tremor import AUTO_CASE, axis_mask, load_patient_tremor, resolve_case
-
     try:
         axes = resolve_case(case, load_patient_tremor(tremor) if case == AUTO_CASE else None)
         axis_mask(axes)
@@ -315,8 +302,6 @@ def animation_frames(ep: Episode | None, sim: Any, cfg: EvaluateConfig) -> list[
     if ep is None or cfg.gif_frames <= 0:
         return []
     try:
-        from pipeline.evaluate.animation import episode_frames
-
         return episode_frames(ep, sim.physics, cfg.gif_frames, (cfg.gif_width, cfg.gif_height))
     except Exception as exc:  # pybullet missing or its renderer failing must not void the evaluation
         log.warning("no animation: the renderer failed (%s)", exc)
@@ -328,8 +313,6 @@ def write_outputs(ev: Evaluation, root: Path = Path("."), group: str = "", metri
     """Write the case's outputs atomically (module docstring); returns their paths. ``group``: a
     sub-directory of each output directory (e.g. ``study/paper``); ``metrics_group``: the metrics'
     own (default: ``group``)."""
-    from pipeline.io import atomic_dir, write_json
-
     metrics_dir = root / "metrics" / (group if metrics_group is None else metrics_group)
     paths = {"metrics": metrics_dir / f"{ev.case}.json", "evaluation": root / "evaluation" / group / ev.case,
              "plots": root / "plots" / group / ev.case}
@@ -344,8 +327,6 @@ def write_outputs(ev: Evaluation, root: Path = Path("."), group: str = "", metri
             axis[f"{name}_deg"] = frame[f"{j}_deg"]
         axis.to_csv(tmp / "tremor_axis.csv", index=False, float_format="%.6g")
         if ev.frames:
-            from pipeline.evaluate.animation import write_gif
-
             write_gif(tmp / "arm.gif", ev.frames, ev.config.gif_fps)
     with atomic_dir(paths["plots"]) as tmp:
         tmp.chmod(0o755)
@@ -353,6 +334,33 @@ def write_outputs(ev: Evaluation, root: Path = Path("."), group: str = "", metri
             frame.to_csv(tmp / f"{name}.csv", index=False, float_format="%.6g")
     write_json(jsonable(ev.compact_metrics()), paths["metrics"])
     return paths
+
+
+def headline_lines(metrics: dict) -> list[str]:
+    """One line per controller: IQM [95 % CI] of the tremor-band power removed per tremor axis, of the
+    voluntary deviation, hand tremor and mean force; TD7's probabilities of improvement."""
+    axes = (metrics.get("axes") or metrics["case"]).split("-")  # case auto: the patient's axes
+    seeds = metrics.get("train_seeds") or []
+    iqm = metrics["statistics"]["iqm"]
+    named = metrics["case"] + (f" = {metrics['axes']}" if metrics.get("axes", metrics["case"]) != metrics["case"] else "")
+    lines = [f"case {named} ({metrics['ranges']} ranges, {metrics['episodes_per_recording']} episode(s) × "
+             f"{len(metrics['recordings'])} recording(s); TD7 seeds {seeds}); IQM [95 % CI] over seeds × episodes:"]
+
+    def f(d: dict | None, digits: int = 1) -> str:
+        if not d or d.get("iqm") is None:
+            return "–"
+        return f"{d['iqm']:.{digits}f} [{d['ci_low']:.{digits}f}, {d['ci_high']:.{digits}f}]"
+
+    for ctrl, st in iqm.items():
+        power = ", ".join(f"{j} {f(st.get(f'power_reduction_pct_{j}'))} %" for j in axes)
+        lines.append(f"  {ctrl:>9}: tremor-band power removed {power}; voluntary deviation "
+                     f"{f(st['voluntary_deviation_deg'], 2)}°; hand tremor RMS reduced {f(st['hand_tremor_reduction_pct'])} %; "
+                     f"mean force {f(st['force_mean_n'])} N; diverged {metrics['controllers'][ctrl]['diverged_pct']:.0f} %")
+    for name, block in metrics["statistics"]["improvement"].items():
+        parts = [f"{col} {d['p']:.2f} [{d['ci_low']:.2f}, {d['ci_high']:.2f}]" for col, d in block.items()
+                 if d.get("p") is not None]
+        lines.append(f"  P(improvement) {name.replace('_', ' ')}: " + "; ".join(parts))
+    return lines
 
 
 #: The full results of one case, inside ``evaluation/<case>/``.
@@ -363,8 +371,6 @@ EPISODES_FILE = "episodes.csv"
 def read_evaluation(case_dir: Path, missing: str = "the case was not evaluated") -> tuple[dict[str, Any], pd.DataFrame]:
     """The summary and the episode table ``write_outputs`` left in ``case_dir``; a DataError naming
     the file (``missing``: what its absence means) where one is absent or not valid JSON."""
-    from pipeline.errors import DataError
-
     summary_file, episodes_file = case_dir / SUMMARY_FILE, case_dir / EPISODES_FILE
     for f in (summary_file, episodes_file):
         if not f.is_file():

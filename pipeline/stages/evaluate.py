@@ -16,39 +16,11 @@ import sys
 from pathlib import Path
 
 from pipeline.config import load_params
+from pipeline.evaluate.run import evaluate_case, headline_lines, jsonable, write_outputs
 from pipeline.stages._cli import parser, run
 
 
-def headline_lines(metrics: dict) -> list[str]:
-    """One line per controller: IQM [95 % CI] of the tremor-band power removed per tremor axis, of the
-    voluntary deviation, hand tremor and mean force; TD7's probabilities of improvement."""
-    axes = (metrics.get("axes") or metrics["case"]).split("-")  # case auto: the patient's axes
-    seeds = metrics.get("train_seeds") or []
-    iqm = metrics["statistics"]["iqm"]
-    named = metrics["case"] + (f" = {metrics['axes']}" if metrics.get("axes", metrics["case"]) != metrics["case"] else "")
-    lines = [f"case {named} ({metrics['ranges']} ranges, {metrics['episodes_per_recording']} episode(s) × "
-             f"{len(metrics['recordings'])} recording(s); TD7 seeds {seeds}); IQM [95 % CI] over seeds × episodes:"]
-
-    def f(d: dict | None, digits: int = 1) -> str:
-        if not d or d.get("iqm") is None:
-            return "–"
-        return f"{d['iqm']:.{digits}f} [{d['ci_low']:.{digits}f}, {d['ci_high']:.{digits}f}]"
-
-    for ctrl, st in iqm.items():
-        power = ", ".join(f"{j} {f(st.get(f'power_reduction_pct_{j}'))} %" for j in axes)
-        lines.append(f"  {ctrl:>9}: tremor-band power removed {power}; voluntary deviation "
-                     f"{f(st['voluntary_deviation_deg'], 2)}°; hand tremor RMS reduced {f(st['hand_tremor_reduction_pct'])} %; "
-                     f"mean force {f(st['force_mean_n'])} N; diverged {metrics['controllers'][ctrl]['diverged_pct']:.0f} %")
-    for name, block in metrics["statistics"]["improvement"].items():
-        parts = [f"{col} {d['p']:.2f} [{d['ci_low']:.2f}, {d['ci_high']:.2f}]" for col, d in block.items()
-                 if d.get("p") is not None]
-        lines.append(f"  P(improvement) {name.replace('_', ' ')}: " + "; ".join(parts))
-    return lines
-
-
 def main(args: argparse.Namespace) -> None:
-    from pipeline.evaluate.run import evaluate_case, jsonable, write_outputs
-
     params = load_params(args.params)
     ev = evaluate_case(args.case, params, root=args.root, models_dir=args.models, source=args.params,
                        progress=not args.no_progress)

@@ -16,11 +16,10 @@ from pathlib import Path
 
 from pipeline.config import load_params
 from pipeline.stages._cli import parser, run
+from pipeline.study.run import run_study
 
 
 def main(args: argparse.Namespace) -> None:
-    from pipeline.study.run import run_study
-
     summary = run_study(load_params(args.params), args.observation, args.root, args.checkpoints, str(args.params))
     for w in summary["workers"]:
         print(f"worker {'+'.join(w['cases'])}: {w['members']} members, training {w['train_s']:.0f} s, "

@@ -19,6 +19,8 @@ import pandas as pd
 import yaml
 
 from pipeline.errors import DataError
+from pipeline.evaluate.run import SUMMARY_FILE, read_evaluation
+from pipeline.study.config import STUDY_FILE, group_name
 
 
 @dataclass
@@ -37,8 +39,6 @@ class Variant:
 
     def add(self, case_dir: Path) -> None:
         """Add the case evaluated in ``case_dir`` (``summary.json`` and ``episodes.csv``)."""
-        from pipeline.evaluate.run import SUMMARY_FILE, read_evaluation
-
         summary, episodes = read_evaluation(case_dir)
         case = summary.get("case", case_dir.name)
         if case in self.metrics:
@@ -49,8 +49,6 @@ class Variant:
 
 def study_variants(root: Path, observations: Sequence[str], cases: Sequence[str]) -> dict[str, Variant]:
     """The DVC study's variants: ``<root>/evaluation/study/<obs>/<case>/`` for every mode and case."""
-    from pipeline.study.run import STUDY_FILE, group_name
-
     out = {}
     for obs in observations:
         base = root / "evaluation" / group_name(obs)

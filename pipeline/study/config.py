@@ -1,4 +1,5 @@
-"""Typed configuration of the study (``study:`` in params.yaml, ``conf/study/default.yaml``)."""
+"""Typed configuration of the study (``study:`` in params.yaml, ``conf/study/default.yaml``) and
+where its outputs go (``group_name``, ``STUDY_FILE``)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,8 @@ from typing import Any
 
 from pipeline.config import section, typed
 from pipeline.errors import ConfigError
+from pipeline.sim.observation import MODES
+from pipeline.train.config import case_axes
 
 #: The joints that carry tremor in the paper's study (docs/model.md §4).
 TREMOR_AXES = ("SFE", "SAA", "SEIR", "EFE")
@@ -40,9 +43,6 @@ class StudyConfig:
 
 def study_config(params: dict[str, Any], source: str | Path = "params.yaml") -> StudyConfig:
     """The typed ``study`` section, with its values checked."""
-    from pipeline.sim.observation import MODES
-    from pipeline.train.run import case_axes
-
     cfg = typed(StudyConfig, section(params, "study", source), source, "study")
     unknown = [m for m in cfg.observations if m not in MODES]
     if unknown or len(set(cfg.observations)) != len(cfg.observations):
@@ -54,3 +54,12 @@ def study_config(params: dict[str, Any], source: str | Path = "params.yaml") -> 
     if cfg.workers < 1:
         raise ConfigError(source, f"study.workers must be >= 1, got {cfg.workers}")
     return cfg
+
+
+def group_name(observation: str) -> str:
+    """The sub-directory of the study's outputs for ``observation``: ``study/<observation>``."""
+    return f"study/{observation}"
+
+
+#: Per observation mode: what the study ran and where its time went (``evaluation/study/<obs>/``).
+STUDY_FILE = "study.json"

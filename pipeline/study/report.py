@@ -19,8 +19,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from pipeline.config import section  # noqa: E402
 from pipeline.evaluate import report as R  # noqa: E402
-from pipeline.study.collect import Variant  # noqa: E402
+from pipeline.study.collect import Variant, study_variants, sweep_variants  # noqa: E402
+from pipeline.study.config import study_config  # noqa: E402
 
 BASELINES = ("oracle", "classical", "predictive")  # those evaluated are shown
 #: TD7 with the paper's observation removes at least this share of the oracle's reduction (single axis).
@@ -182,10 +184,6 @@ def report_section(params: Mapping[str, Any], root: Path, out_dir: Path, source:
                    sweep_dir: Path | None = None) -> str:
     """The study section of the report (empty when there is no study): from ``sweep_dir``'s jobs when
     given (``pipeline.study.collect.sweep_variants``), else from the DVC study's outputs below ``root``."""
-    from pipeline.config import section
-    from pipeline.study.collect import study_variants, sweep_variants
-    from pipeline.study.config import study_config
-
     controllers = list(section(dict(params), "evaluate.controllers", source))
     if sweep_dir is not None:
         variants = sweep_variants(sweep_dir)

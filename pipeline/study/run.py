@@ -29,14 +29,16 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
-from pipeline.study.config import study_config
+from pipeline.errors import ConfigError
+from pipeline.evaluate.run import evaluate_case, write_outputs
+from pipeline.io import write_json
+from pipeline.sim.references import load_references
+from pipeline.study.config import STUDY_FILE, group_name, study_config
+from pipeline.train.case import case_summary, write_models
+from pipeline.train.config import reference_files
+from pipeline.train.run import Member, train_config, train_members
 
 log = logging.getLogger(__name__)
-
-
-def group_name(observation: str) -> str:
-    """The sub-directory of the study's outputs for ``observation``: ``study/<observation>``."""
-    return f"study/{observation}"
 
 
 def variant_params(params: dict[str, Any], observation: str) -> dict[str, Any]:
@@ -64,12 +66,6 @@ def train_and_evaluate(params: dict[str, Any], cases: list[str], root: Path, gro
     """Train ``cases`` × ``train.seeds`` as one batch, write their models and curves below ``group``
     of each output directory (the metrics below ``metrics_group``), evaluate each case; returns this
     worker's timings (s) and counts."""
-    from pipeline.evaluate.run import evaluate_case, write_outputs
-    from pipeline.io import write_json
-    from pipeline.sim.references import load_references
-    from pipeline.stages.train import case_summary, write_models
-    from pipeline.train.run import Member, reference_files, train_config, train_members
-
     cfg = train_config(params, source)
     references = load_references(reference_files(cfg, params, root))
     members = [Member(case, s) for case in cases for s in cfg.seeds]
@@ -100,9 +96,6 @@ def run_study(params: dict[str, Any], observation: str, root: Path = Path("."),
               checkpoints: Path = Path("checkpoints"), source: str = "params.yaml") -> dict[str, Any]:
     """Train and evaluate every case of ``study.cases`` with ``observation`` (module docstring);
     returns and writes ``evaluation/study/<observation>/study.json``."""
-    from pipeline.errors import ConfigError
-    from pipeline.io import write_json
-
     cfg = study_config(params, source)
     if observation not in cfg.observations:
         raise ConfigError(source, f"observation mode {observation!r} is not in study.observations {cfg.observations}")
@@ -132,7 +125,3 @@ def run_study(params: dict[str, Any], observation: str, root: Path = Path("."),
                "workers": results, "wall_s": round(wall, 1)}
     write_json(summary, root / "evaluation" / group / STUDY_FILE)
     return summary
-
-
-#: Per observation mode: what the study ran and where its time went.
-STUDY_FILE = "study.json"

@@ -1,5 +1,6 @@
-"""Training stage machinery: config, the run (envs + batched TD7 + loop + logging), checkpoints, export.
+"""Training: config, the run (envs + batched TD7 + loop + logging), checkpoints, export, a case's outputs.
 
+    from pipeline.train.case import train_case      # one case's seeds -> models/<case>/, dvclive/<case>.json
     from pipeline.train.run import train            # train(case, params, ...): train.seeds of a case -> Outcome
     from pipeline.train.run import Member, train_members   # any (case, seed) members batched together
     from pipeline.train.export import write_model_dir, Controller

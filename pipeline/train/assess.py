@@ -10,11 +10,12 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import torch
 
 from pipeline.arm import JOINTS
 from pipeline.sim.vector_env import make_vector_env
+from pipeline.train.config import case_axes
 from pipeline.train.episodes import EpisodeStats
-from pipeline.train.run import case_axes
 
 
 class ScriptedPolicy:
@@ -27,8 +28,6 @@ class ScriptedPolicy:
         pass
 
     def act(self, obs: np.ndarray, env: Any) -> np.ndarray:
-        import torch
-
         with torch.no_grad():
             forces = self.module(torch.as_tensor(np.asarray(obs, dtype=np.float32))).numpy()
         return np.clip(2.0 * forces / self.f_max - 1.0, -1.0, 1.0)

@@ -1,9 +1,18 @@
-"""Typed configuration of the training stage (``train:`` in params.yaml, ``conf/train/default.yaml``)."""
+"""Typed configuration of the training stage (``train:`` in params.yaml, ``conf/train/default.yaml``),
+the tremor axes a case names (``case_axes``) and the reference files a case trains on (``reference_files``)."""
 
 from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pipeline.arm import JOINTS
+from pipeline.config import section
+from pipeline.errors import ConfigError
 
 
 @dataclass
@@ -55,3 +64,20 @@ RESUMABLE_FIELDS: frozenset[str] = frozenset({"steps", "checkpoint_every", "log_
 
 def as_dict(cfg: TrainConfig) -> dict:
     return dataclasses.asdict(cfg)
+
+
+def case_axes(case: str) -> np.ndarray:
+    """Joint indices of a case string such as ``SAA-EFE``; ConfigError for an unknown axis."""
+    names = case.split("-")
+    unknown = [n for n in names if n not in JOINTS]
+    if not case or unknown or len(set(names)) != len(names):
+        raise ConfigError("params.yaml", f"case {case!r}: tremor axes must be distinct names of {list(JOINTS)} joined by '-'")
+    return np.array([JOINTS.index(n) for n in names])
+
+
+def reference_files(cfg: TrainConfig, params: dict[str, Any], root: Path = Path(".")) -> list[Path]:
+    """``<reference_dir>/<subject>.parquet`` for ``train.subjects`` (or ``data.subjects``)."""
+    subjects = list(cfg.subjects) or list(section(params, "data.subjects"))
+    if not subjects:
+        raise ConfigError("params.yaml", "no subjects to train on (train.subjects and data.subjects are empty)")
+    return [root / cfg.reference_dir / f"{s}.parquet" for s in subjects]

@@ -33,28 +33,20 @@ from typing import Any
 
 import numpy as np
 import torch
+from dvclive import Live as DvcLive
+from tqdm import tqdm
 
 from pipeline.agent import TD7, TD7Config, Trained, Trainer
-from pipeline.arm import JOINTS
 from pipeline.config import section, typed
 from pipeline.errors import ConfigError
 from pipeline.sim.env_config import ASSIGNMENTS
 from pipeline.sim.references import Reference, load_references, movement_groups
 from pipeline.sim.vector_env import make_vector_env
 from pipeline.train import state as checkpoint
-from pipeline.train.config import RESUMABLE_FIELDS, TrainConfig
+from pipeline.train.config import RESUMABLE_FIELDS, TrainConfig, case_axes, reference_files
 from pipeline.train.episodes import EpisodeStats, EpisodeSummary
 
 log = logging.getLogger(__name__)
-
-
-def case_axes(case: str) -> np.ndarray:
-    """Joint indices of a case string such as ``SAA-EFE``; ConfigError for an unknown axis."""
-    names = case.split("-")
-    unknown = [n for n in names if n not in JOINTS]
-    if not case or unknown or len(set(names)) != len(names):
-        raise ConfigError("params.yaml", f"case {case!r}: tremor axes must be distinct names of {list(JOINTS)} joined by '-'")
-    return np.array([JOINTS.index(n) for n in names])
 
 
 def resolve_device(name: str) -> torch.device:
@@ -65,14 +57,6 @@ def resolve_device(name: str) -> torch.device:
     if name.startswith("cuda") and not torch.cuda.is_available():
         raise ConfigError("params.yaml", f"train.device={name} but CUDA is not available on this machine")
     return torch.device(name)
-
-
-def reference_files(cfg: TrainConfig, params: dict[str, Any], root: Path = Path(".")) -> list[Path]:
-    """``<reference_dir>/<subject>.parquet`` for ``train.subjects`` (or ``data.subjects``)."""
-    subjects = list(cfg.subjects) or list(section(params, "data.subjects"))
-    if not subjects:
-        raise ConfigError("params.yaml", "no subjects to train on (train.subjects and data.subjects are empty)")
-    return [root / cfg.reference_dir / f"{s}.parquet" for s in subjects]
 
 
 def _references_id(refs: list[Reference]) -> list[str]:
@@ -247,8 +231,6 @@ class Live:
     def __init__(self, directory: Path | None, history: list[dict[str, float]]):
         self.live = None
         if directory is not None:
-            from dvclive import Live as DvcLive
-
             self.live = DvcLive(dir=str(directory), save_dvc_exp=False, dvcyaml=None, resume=False)
         self.history = list(history)
         for row in self.history:
@@ -317,8 +299,6 @@ def train_members(
     the files named by ``reference_files``. ``stop_after`` (environment steps per member) ends the
     run early, as a kill would (used by tests and benchmarks).
     """
-    from tqdm import tqdm
-
     if references is None:
         references = load_references(reference_files(train_config(params, source), params))
     setup = build(members, params, references, source)

@@ -95,12 +95,12 @@ def test_frames_differ_in_time_stamp_arm_and_trace(frames):
 
 
 def test_a_failing_renderer_leaves_no_frames_and_a_warning(episode, sim, monkeypatch, caplog):
-    import pipeline.evaluate.animation as animation
+    import pipeline.evaluate.run as run
 
     def broken(*args, **kwargs):
         raise RuntimeError("no display")
 
-    monkeypatch.setattr(animation, "episode_frames", broken)
+    monkeypatch.setattr(run, "episode_frames", broken)
     with caplog.at_level(logging.WARNING):
         assert animation_frames(episode, sim, EvaluateConfig(gif_frames=4)) == []
     assert "no animation" in caplog.text
