@@ -18,6 +18,7 @@ from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from pipeline.errors import ConfigError
+from pipeline.io import write_text
 
 ROOT = Path(__file__).resolve().parents[1]
 CONF_DIR = ROOT / "conf"
@@ -28,6 +29,7 @@ T = TypeVar("T")
 
 def compose(overrides: list[str] | None = None, conf_dir: Path = CONF_DIR) -> dict[str, Any]:
     """Compose ``conf/config.yaml`` with Hydra overrides, as DVC does, into a plain dict."""
+    # hydra is imported here, not at the top: every stage imports this module, few compose
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
 
@@ -105,8 +107,6 @@ def main(argv: list[str] | None = None) -> int:
             return 1
         print(f"{args.output} matches conf/")
         return 0
-    from pipeline.io import write_text
-
     write_text(dump_params(composed), args.output)
     print(f"wrote {args.output}")
     return 0

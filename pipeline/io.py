@@ -12,6 +12,8 @@ from pathlib import Path
 from typing import Any
 
 import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
 
 
 def _umask() -> int:
@@ -59,9 +61,6 @@ def atomic_dir(path: str | Path) -> Iterator[Path]:
 
 def write_parquet(df: pd.DataFrame, path: str | Path, metadata: dict[str, Any] | None = None) -> None:
     """Write ``df`` to parquet atomically; ``metadata`` is stored as JSON under the key ``tremor_exo``."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
     table = pa.Table.from_pandas(df, preserve_index=False)
     if metadata is not None:
         meta = dict(table.schema.metadata or {})
@@ -73,8 +72,6 @@ def write_parquet(df: pd.DataFrame, path: str | Path, metadata: dict[str, Any] |
 
 def read_parquet_metadata(path: str | Path) -> dict[str, Any]:
     """The JSON metadata that ``write_parquet`` stored, or {}."""
-    import pyarrow.parquet as pq
-
     meta = pq.read_schema(path).metadata or {}
     raw = meta.get(b"tremor_exo")
     return json.loads(raw) if raw else {}

@@ -26,6 +26,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
+from pipeline.config import typed
 from pipeline.errors import ConfigError
 
 
@@ -94,6 +95,4 @@ class TD7Config:
     @classmethod
     def from_dict(cls, values: dict[str, Any] | None, source: str = "params.yaml") -> "TD7Config":
         """Typed config from the ``agent:`` section; unknown keys raise ConfigError."""
-        from pipeline.config import typed
-
         return typed(cls, values, source, "agent")

@@ -26,6 +26,7 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from pipeline.arm import JOINTS
+from pipeline.sim.exo import CableExo
 
 WITH_RGB = (31, 119, 180)  # the arm with the exoskeleton: its trace and label
 WITHOUT_RGB = (148, 60, 160)  # its twin without
@@ -150,8 +151,7 @@ def episode_frames(ep: Any, physics: Any, n_frames: int, size: tuple[int, int] =
     ``ep``: a ``pipeline.evaluate.episode.Episode``; ``physics``: the ``PhysicsConfig`` it ran with
     (cable layout, body); ``label``: the controller's name in the header (default ``ep.controller``).
     """
-    from pipeline.sim.bullet import ArmScene, fit_camera
-    from pipeline.sim.exo import CableExo
+    from pipeline.sim.bullet import ArmScene, fit_camera  # pybullet: only where frames are drawn
 
     n = min(int(n_frames), ep.steps)
     if n <= 0:

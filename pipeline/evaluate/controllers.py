@@ -8,10 +8,12 @@ wrapper maps them back to the environment's action space, a = 2·F/F_max − 1.
 from __future__ import annotations
 
 import json
+import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 
 from pipeline.errors import PipelineError
 
@@ -46,10 +48,6 @@ class TorchScriptController:
     """
 
     def __init__(self, path: str | Path, obs_dim: int, f_max: np.ndarray, action: str = "force", residual: str = "none"):
-        import warnings
-
-        import torch
-
         self.path = Path(path)
         self.f_max = np.asarray(f_max, dtype=np.float64)
         extra = {"meta.json": ""}

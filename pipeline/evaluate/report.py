@@ -19,8 +19,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from rliable import plot_utils  # noqa: E402
 
 from pipeline.arm import JOINTS  # noqa: E402
+from pipeline.evaluate import stats as S  # noqa: E402
 
 #: Endrei et al. 2025, the authors' logs (docs/model.md §7): their metrics, their way.
 PAPER_PUBLISHED: dict[str, dict[str, Any]] = {
@@ -233,10 +235,6 @@ def figure_performance_profile(episodes: pd.DataFrame, path: Path, controllers: 
     """rliable's performance profile: the fraction of runs (seed × episode × recording, every case)
     whose tremor-band power removed exceeds τ, with 95 % stratified-bootstrap bands (strata: case ×
     recording)."""
-    from rliable import plot_utils
-
-    from pipeline.evaluate import stats as S
-
     taus = np.linspace(0.0, 100.0, 101)
     strata_key = (episodes["case"] + "/" + episodes["recording"]).to_numpy()
     profiles, bands = {}, {}

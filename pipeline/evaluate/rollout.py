@@ -17,6 +17,7 @@ import numpy as np
 
 from pipeline.evaluate.config import EvaluateConfig
 from pipeline.evaluate.episode import Episode
+from pipeline.sim.vector_env import make_vector_env
 
 
 #: Per-step info arrays the environment must provide, [N, ...] each.
@@ -77,7 +78,5 @@ def run_round(
 
 def make_env(references: Sequence[Any], sim_cfg: Any, case: str, cfg: EvaluateConfig) -> Any:
     """The evaluation vector environment: env i plays recording i, ``cfg.ranges`` randomisation."""
-    from pipeline.sim.vector_env import make_vector_env
-
     return make_vector_env(references, sim_cfg, num_envs=len(references), ranges=cfg.ranges, seed=cfg.seed,
                            case=case, assignment="fixed")

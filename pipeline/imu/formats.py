@@ -27,6 +27,7 @@ import yaml
 
 from pipeline.arm import MEASURED_JOINTS
 from pipeline.errors import ConfigError
+from pipeline.io import write_text
 
 SUBJECT_FILE = "subject.yaml"
 SEGMENTS: tuple[str, ...] = ("torso", "upper_arm", "forearm")
@@ -251,8 +252,6 @@ def subject_from_dict(data: Any, source: str | Path) -> SubjectSpec:
 
 def write_subject(spec: SubjectSpec, path: str | Path) -> None:
     """Write ``spec`` as subject.yaml (atomically)."""
-    from pipeline.io import write_text
-
     write_text(yaml.safe_dump(spec.to_yaml_dict(), sort_keys=False, default_flow_style=None, width=100), path)
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from pipeline.imu.ekf import FusionConfig, OrientationEKF
 from pipeline.imu.smoother import smooth_recording
@@ -52,8 +53,6 @@ def orientation_errors(q_est: np.ndarray, q_ref: np.ndarray) -> dict[str, np.nda
     benchmark's definition): ``total = 2·acos|w|``, ``heading = 2·atan|z/w|`` (about earth z),
     ``inclination = 2·acos√(w² + z²)`` (the rest).
     """
-    from scipy.spatial.transform import Rotation
-
     def rot(q: np.ndarray) -> Rotation:
         return Rotation.from_quat(np.asarray(q, dtype=float)[:, [1, 2, 3, 0]])
 

@@ -24,12 +24,14 @@ from pipeline.imu.formats import (
     AXES,
     MOVEMENTS,
     TRUTH_COLUMNS,
+    SEGMENTS,
     UNIT_TO_SI,
     SubjectSpec,
     load_subject,
     parse_recording_name,
 )
 from pipeline.imu.validate import ValidationConfig
+from pipeline.io import read_parquet_metadata
 
 INDEX_COLUMNS: tuple[str, ...] = ("recording", "movement", "take", "t")
 
@@ -171,13 +173,9 @@ def table_metadata(spec: SubjectSpec, rate_hz: float) -> dict[str, Any]:
 
 def read_imu_table(path: str | Path) -> tuple[pd.DataFrame, dict[str, Any]]:
     """A processed IMU table and its metadata (see the module docstring)."""
-    from pipeline.io import read_parquet_metadata
-
     return pd.read_parquet(path), read_parquet_metadata(path)
 
 
 def segments_in(table: pd.DataFrame) -> list[str]:
     """Segments with columns in a processed table, e.g. ['torso', 'upper_arm', 'forearm']."""
-    from pipeline.imu.formats import SEGMENTS
-
     return [s for s in SEGMENTS if f"{s}_acc_x" in table.columns]

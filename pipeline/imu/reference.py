@@ -30,6 +30,8 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+import yaml
+from scipy.optimize import minimize_scalar
 from scipy.spatial.transform import Rotation
 
 from pipeline.arm import MEASURED_JOINTS, elbow_angles
@@ -48,6 +50,7 @@ from pipeline.imu.calibration import (
 from pipeline.imu.formats import load_subject, parse_recording_name
 from pipeline.imu.joint_angles import arm_angles, segment_in_earth
 from pipeline.imu.resample import resample
+from pipeline.io import read_parquet_metadata
 
 log = logging.getLogger(__name__)
 
@@ -243,8 +246,6 @@ def _carry_correction(
     recordings: list[Recording], calib: SubjectCalibration, mounts: dict[str, Rotation], cfg: CalibrationConfig
 ) -> tuple[float, int]:
     """Axial angle (rad) of the forearm mounting that makes the carrying angle least (squares)."""
-    from scipy.optimize import minimize_scalar
-
     up_g = np.mean([r.pose["forearm"].inv().apply([0.0, 0.0, 1.0]) for r in recordings], axis=0)
     up_g /= np.linalg.norm(up_g)
     base = mounts["forearm"]
@@ -422,8 +423,6 @@ def _rows(subject: str, rec_name: str, movement: str, take: int, t: np.ndarray, 
 
 def read_table(path: Path) -> tuple[pd.DataFrame, dict[str, Any]]:
     """A previous stage's parquet table and its metadata; DataError naming ``path`` if it is missing."""
-    from pipeline.io import read_parquet_metadata
-
     if not path.exists():
         raise DataError(path, "input table not found (run the previous stage)")
     return pd.read_parquet(path), read_parquet_metadata(path)
@@ -431,8 +430,6 @@ def read_table(path: Path) -> tuple[pd.DataFrame, dict[str, Any]]:
 
 def reference_source(cfg: ReferenceConfig, subject_yaml: Path) -> str:
     """``reference.source``, or subject.yaml's ``reference_source`` (default imu) where it is auto."""
-    import yaml
-
     if cfg.source != "auto":
         return cfg.source
     if not subject_yaml.exists():

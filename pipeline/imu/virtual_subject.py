@@ -42,6 +42,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import yaml
 from scipy.spatial.transform import Rotation
 
 from pipeline import arm
@@ -509,8 +510,6 @@ def tremor_truth_yaml(tremor: VirtualTremor, envelope_on: np.ndarray, seed: int)
     """``tremor.truth.yaml``: the generator's tremor; ``amplitude_deg`` per joint is A_j times the
     mean modulation where the movement's envelope is 1 (what the identification reports), the
     ``peak_amplitude_deg`` A_j itself."""
-    import yaml
-
     mean_mod = float(np.mean(envelope_on))
     amps = tremor.amplitudes
     doc = {

@@ -48,10 +48,12 @@ from __future__ import annotations
 from typing import Any, Protocol
 
 import numpy as np
+from scipy.linalg import expm
+from scipy.signal import butter, sosfilt_zi
 
 from pipeline.arm import MEASURED_JOINTS, N_JOINTS
 from pipeline.sim.allocation import allocate_forces, forces_to_actions
-from pipeline.sim.observation import ANGLE_SCALE, RATE_SCALE
+from pipeline.sim.observation import ANGLE_SCALE, RATE_SCALE, SLOW_SCALE
 
 _N_MEAS = len(MEASURED_JOINTS)
 
@@ -79,8 +81,6 @@ def drift_rows(obs: np.ndarray, env: Any, m: np.ndarray, weight: float) -> tuple
     block (paper mode) — d_new = α·d_prev + (1 − α)·K⁻¹·M·F, target 0. None where weight ≤ 0."""
     if weight <= 0:
         return None
-    from pipeline.sim.observation import SLOW_SCALE
-
     alpha = env.slow_alpha
     d_prev = env.obs_buffer.view(obs, "slow_torque")[:, 0].astype(float) * SLOW_SCALE  # rad
     w = np.full(env.compliance.shape[0], np.sqrt(weight) / SLOW_SCALE)  # [7] per rad
@@ -177,8 +177,6 @@ class ClassicalController:
 
     def _wrist_model(self, env: Any) -> None:
         """ZOH model of the unmeasured wrist (nominal anatomy) driven by the measured arm motion."""
-        from scipy.linalg import expm
-
         i, d, k = env.nominal_anatomy
         a, w = slice(0, _N_MEAS), slice(_N_MEAS, N_JOINTS)
         nw = N_JOINTS - _N_MEAS
@@ -206,8 +204,6 @@ class ClassicalController:
         if env.config.observation.mode != "sensor":
             raise ValueError("the classical controller needs observation.mode = sensor")
         if self._sos is None:
-            from scipy.signal import butter, sosfilt_zi
-
             self._sos = butter(2, self.highpass_hz, btype="highpass", fs=1.0 / env.dt, output="sos")[0]
             self._zi = sosfilt_zi(self._sos[None])[0]
             self._wrist_model(env)

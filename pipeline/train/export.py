@@ -27,9 +27,10 @@ from typing import Any
 
 import numpy as np
 import torch
+import yaml
 from torch import nn
 
-from pipeline.io import atomic_path
+from pipeline.io import atomic_dir, atomic_path
 
 META_FILE = "meta.json"
 
@@ -113,10 +114,6 @@ def write_model_dir(path: str | Path, modules: dict[str, nn.Module], env: Any, r
     checkpoint policy); ``env`` its training environment: actuator limits, observation size and
     layout; ``resolved`` the configuration the run used (written as config.yaml).
     """
-    import yaml
-
-    from pipeline.io import atomic_dir
-
     base = env.unwrapped if hasattr(env, "unwrapped") else env
     f_max = np.asarray(base.f_max, dtype=np.float64)
     obs_dim = int(base.single_observation_space.shape[0])

@@ -17,7 +17,11 @@ import json
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
-import numpy as np
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 
 
 def _fmt(v: float | None, digits: int = 2) -> str:
@@ -43,11 +47,6 @@ def subject_table(doc: dict) -> list[str]:
 
 def spectrum_figure(doc: dict, path: Path) -> Path:
     """The subject's PSD per joint (deg²/Hz, log scale) with the band and the found peaks; PNG at ``path``."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     f = np.asarray(doc["spectrum"]["frequency_hz"])
     fig, ax = plt.subplots(figsize=(7.0, 3.6))
     lo, hi = doc["band_hz"]

@@ -19,7 +19,7 @@ def project(tmp_path_factory) -> Path:
     fixture's seeds (random weights)."""
     from pipeline.evaluate import rollout
     from pipeline.evaluate.config import EvaluateConfig
-    from pipeline.evaluate.dummy import write_dummy_models
+    from .dummy import write_dummy_models
     from pipeline.sim.references import load_references, make_reference_parquet
 
     root = tmp_path_factory.mktemp("project")

@@ -5,12 +5,12 @@ from __future__ import annotations
 import json
 
 import pytest
+from .dummy import write_dummy_models
 from .evalproject import SUBJECT, write_params
 
 from pipeline.config import compose
 from pipeline.evaluate import rollout
 from pipeline.evaluate.config import EvaluateConfig
-from pipeline.evaluate.dummy import write_dummy_models
 from pipeline.sim.references import load_references, make_reference_parquet
 from pipeline.stages import evaluate as evaluate_stage
 from pipeline.stages import report as report_stage

@@ -122,7 +122,7 @@ def _with_torque_actions(sim):
 def test_a_joint_torque_model_outputs_torques_and_is_refused_by_a_force_env(tmp_path, references, sim):
     import torch
 
-    from pipeline.evaluate.dummy import _Actor, _Encoder
+    from .dummy import _Actor, _Encoder
     from pipeline.sim.vector_env import make_vector_env
 
     torque_sim = _with_torque_actions(sim)
@@ -153,7 +153,7 @@ def test_the_baselines_command_forces_beside_a_joint_torque_policy(sim):
 def test_a_residual_model_names_its_baseline_and_the_baselines_run_alone(tmp_path, references, sim):
     import dataclasses
 
-    from pipeline.evaluate.dummy import _Actor, _Encoder
+    from .dummy import _Actor, _Encoder
     from pipeline.sim.vector_env import make_vector_env
     from pipeline.train.export import write_model_dir
 

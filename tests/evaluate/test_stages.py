@@ -91,7 +91,7 @@ def test_missing_reference_file_is_a_clear_error(project, tmp_path, capsys):
 
 
 def test_model_for_another_observation_size_is_a_clear_error(project, tmp_path, capsys):
-    from pipeline.evaluate.dummy import write_dummy_model
+    from .dummy import write_dummy_model
 
     root = tmp_path / "p"
     shutil.copytree(project / "processed", root / "processed")
@@ -139,7 +139,7 @@ def _patient_project(project, root):
     generic-trained baseline evaluated beside TD7) and dummy models for both."""
     from pipeline.evaluate import rollout
     from pipeline.evaluate.config import EvaluateConfig
-    from pipeline.evaluate.dummy import write_dummy_model
+    from .dummy import write_dummy_model
     from pipeline.sim.references import load_references
 
     shutil.copytree(project / "processed", root / "processed")

@@ -1,14 +1,17 @@
 """An untrained stand-in for ``models/<case>/seed_<s>/``: random TorchScript controllers in the
-trained controller's format (``pipeline.train.export``), for tests and smoke runs of the evaluation."""
+trained controller's format (``pipeline.train.export``), for the tests of the evaluation."""
 
 from __future__ import annotations
 
+import zlib
 from pathlib import Path
 
 import numpy as np
 import torch
+import yaml
 from torch import nn
 
+from pipeline.io import atomic_dir
 from pipeline.train.export import CONFIG_FILE, CONTROLLER_FILE, Controller, save
 
 
@@ -35,12 +38,6 @@ def write_dummy_model(models_dir: str | Path, case: str, obs_dim: int, f_max: np
     """``models_dir/case/[variant/]seed_<seed>/controller.pt`` (+ config.yaml), random weights drawn
     from ``seed`` and ``variant`` (``generic``: the generic-trained baseline's directory); returns
     that directory."""
-    import zlib
-
-    import yaml
-
-    from pipeline.io import atomic_dir
-
     generator = torch.Generator().manual_seed(seed + zlib.crc32(variant.encode()))
     f_max = np.asarray(f_max, dtype=np.float64)
     controller = Controller(_Encoder(obs_dim, zs_dim), _Actor(obs_dim, zs_dim, f_max.size), f_max)
