@@ -1,6 +1,8 @@
 # The pipeline: raw IMU -> validated tables -> fused orientations -> reference joint angles
 #   -> TD7 training per tremor case -> evaluation per case -> report.
 # Per-subject stages iterate over `data.subjects`, per-case stages over `cases` (params.yaml).
+# A stage's code deps are every package and top-level module of pipeline/ that it loads, whole, and
+# its stage script (tests/test_stage_deps.py checks them).
 stages:
   ingest:
     foreach: ${data.subjects}
@@ -8,9 +10,12 @@ stages:
       cmd: python -m pipeline.stages.ingest ${item}
       deps:
         - raw/${item}
-        - pipeline/imu/formats.py
-        - pipeline/imu/validate.py
-        - pipeline/imu/ingest.py
+        - pipeline/arm.py
+        - pipeline/config.py
+        - pipeline/errors.py
+        - pipeline/io.py
+        - pipeline/imu
+        - pipeline/stages/_cli.py
         - pipeline/stages/ingest.py
       params:
         - ingest
@@ -23,9 +28,11 @@ stages:
       cmd: python -m pipeline.stages.fuse ${item}
       deps:
         - processed/imu/${item}.parquet
-        - pipeline/imu/ekf.py
-        - pipeline/imu/fusion.py
-        - pipeline/imu/smoother.py
+        - pipeline/config.py
+        - pipeline/errors.py
+        - pipeline/io.py
+        - pipeline/imu
+        - pipeline/stages/_cli.py
         - pipeline/stages/fuse.py
       params:
         - fusion
@@ -41,11 +48,11 @@ stages:
         - processed/imu/${item}.parquet
         - processed/orientation/${item}.parquet
         - pipeline/arm.py
-        - pipeline/imu/formats.py
-        - pipeline/imu/calibration.py
-        - pipeline/imu/joint_angles.py
-        - pipeline/imu/reference.py
-        - pipeline/imu/resample.py
+        - pipeline/config.py
+        - pipeline/errors.py
+        - pipeline/io.py
+        - pipeline/imu
+        - pipeline/stages/_cli.py
         - pipeline/stages/reference.py
       params:
         - reference
@@ -62,13 +69,13 @@ stages:
         - processed/imu/${item}.parquet
         - processed/orientation/${item}.parquet
         - pipeline/arm.py
-        - pipeline/imu/formats.py
-        - pipeline/imu/calibration.py
-        - pipeline/imu/joint_angles.py
-        - pipeline/imu/reference.py
-        - pipeline/sim/anatomy.py
-        - pipeline/sim/kinematics.py    # sim.body: the model's mass
+        - pipeline/body.py
+        - pipeline/config.py
+        - pipeline/errors.py
+        - pipeline/io.py
+        - pipeline/imu
         - pipeline/tremor
+        - pipeline/stages/_cli.py
         - pipeline/stages/tremor.py
       params:
         - reference
@@ -85,11 +92,16 @@ stages:
       deps:
         - processed/reference
         - processed/tremor             # sim.tremor.source patient: the identified tremor
-        - pipeline/arm.py
-        - pipeline/sim
         - pipeline/agent
+        - pipeline/arm.py
+        - pipeline/body.py
+        - pipeline/config.py
+        - pipeline/errors.py
+        - pipeline/io.py
+        - pipeline/signal.py
+        - pipeline/sim
         - pipeline/train
-        - pipeline/evaluate/metrics.py   # the training curves use the evaluation's estimators
+        - pipeline/stages/_cli.py
         - pipeline/stages/train.py
       params:
         - data
@@ -118,9 +130,15 @@ stages:
         - processed/reference
         - processed/tremor
         - pipeline/arm.py
-        - pipeline/sim
+        - pipeline/body.py
+        - pipeline/config.py
+        - pipeline/errors.py
         - pipeline/evaluate
-        - pipeline/train/config.py
+        - pipeline/io.py
+        - pipeline/signal.py
+        - pipeline/sim
+        - pipeline/train
+        - pipeline/stages/_cli.py
         - pipeline/stages/evaluate.py
       params:
         - data
@@ -152,13 +170,18 @@ stages:
       deps:
         - processed/reference
         - processed/tremor
-        - pipeline/arm.py
-        - pipeline/sim
         - pipeline/agent
-        - pipeline/train
+        - pipeline/arm.py
+        - pipeline/body.py
+        - pipeline/config.py
+        - pipeline/errors.py
         - pipeline/evaluate
+        - pipeline/io.py
+        - pipeline/signal.py
+        - pipeline/sim
         - pipeline/study
-        - pipeline/stages/train.py
+        - pipeline/train
+        - pipeline/stages/_cli.py
         - pipeline/stages/study.py
       params:
         - data
@@ -184,11 +207,21 @@ stages:
       - plots
       - dvclive                     # the training curves (pipeline/evaluate/curves.py)
       - conf                        # the header's comparison with experiment=paper
-      - pipeline/config.py
-      - pipeline/evaluate
-      - pipeline/stages/report.py
       - processed/tremor            # the subjects' identified tremor (pipeline/tremor/section.py)
+      - pipeline/arm.py
+      - pipeline/body.py
+      - pipeline/config.py
+      - pipeline/errors.py
+      - pipeline/evaluate
+      - pipeline/io.py
+      - pipeline/report.py
+      - pipeline/signal.py
+      - pipeline/sim
+      - pipeline/study
+      - pipeline/train
       - pipeline/tremor
+      - pipeline/stages/_cli.py
+      - pipeline/stages/report.py
     params:
       - data
       - sim
