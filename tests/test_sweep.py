@@ -78,6 +78,7 @@ def assert_two_jobs(project: Path, out: Path) -> list[dict]:
 
 
 @pytest.mark.slow
+@pytest.mark.training
 def test_joblib_sweep_runs_two_jobs_in_parallel(project, tmp_path):
     out = tmp_path / "local"
     output = sweep(project, out, "hydra/launcher=local")
@@ -140,6 +141,7 @@ def _stop_group(pgid: int, grace_s: float = 5.0) -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.training
 def test_ray_sweep_on_a_local_ray_instance(project, tmp_path, ray_head):
     address, env = ray_head
     out = tmp_path / "ray"
@@ -149,6 +151,7 @@ def test_ray_sweep_on_a_local_ray_instance(project, tmp_path, ray_head):
 
 
 @pytest.mark.slow
+@pytest.mark.training
 def test_study_on_a_local_ray_instance_one_job_per_case_and_mode_collected_into_the_report(project, tmp_path, ray_head):
     """The study beyond one machine: one Ray job per case (its seed batch) and observation mode, the
     jobs' evaluations collected into the report's study section."""

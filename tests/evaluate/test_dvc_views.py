@@ -20,6 +20,8 @@ from pipeline.config import compose, dump_params
 
 from ..pipeline._dvc_project import ROOT, subprocess_env, venv_bin
 
+pytestmark = pytest.mark.dvc
+
 COLUMNS = 120
 #: The README's recipes: the headline of every experiment, and what an experiment changed.
 #: (With several cases DVC names the columns ``metrics/<case>.json:td7.red``: hence the optional prefix.)

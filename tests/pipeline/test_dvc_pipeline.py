@@ -18,7 +18,7 @@ from ._dvc_project import Project, data_stages, stages_of
 from pipeline.imu.virtual_subject import generate_subject
 from pipeline.io import read_parquet_metadata
 
-pytestmark = [pytest.mark.slow, pytest.mark.timeout(900)]
+pytestmark = [pytest.mark.slow, pytest.mark.dvc, pytest.mark.timeout(900)]
 
 SHIPPED = "virtual_01"
 

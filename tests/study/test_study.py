@@ -110,6 +110,8 @@ def studied(tmp_path_factory) -> tuple[Path, dict]:
     return root, params
 
 
+@pytest.mark.slow
+@pytest.mark.training
 def test_study_writes_every_case_and_seed_of_each_mode(studied):
     root, params = studied
     seeds = params["train"]["seeds"]
@@ -128,6 +130,7 @@ def test_study_writes_every_case_and_seed_of_each_mode(studied):
     assert not any((root / "checkpoints").rglob("state.pt"))  # removed once the models are written
 
 
+@pytest.mark.training
 def test_baselines_are_paired_across_modes_and_the_trained_controllers_differ(studied):
     root, _ = studied
     for case in CASES:
@@ -137,6 +140,7 @@ def test_baselines_are_paired_across_modes_and_the_trained_controllers_differ(st
         assert paper["td7"]["red"] != sensor["td7"]["red"]
 
 
+@pytest.mark.training
 def test_study_report_has_a_row_per_case_and_controller_and_its_figures(studied, tmp_path):
     root, params = studied
     variants = study_variants(root, ["paper", "sensor"], CASES)
@@ -151,6 +155,7 @@ def test_study_report_has_a_row_per_case_and_controller_and_its_figures(studied,
     assert "training" in text and "min wall" in text  # where the time went
 
 
+@pytest.mark.training
 def test_a_missing_case_is_a_clear_error(studied, tmp_path):
     root, _ = studied
     with pytest.raises(DataError, match="SFE-EFE"):
@@ -159,6 +164,7 @@ def test_a_missing_case_is_a_clear_error(studied, tmp_path):
         sweep_variants(tmp_path)
 
 
+@pytest.mark.training
 def test_sweep_job_directories_group_by_observation_mode(studied, tmp_path):
     """A sweep's jobs (one case and mode each) read back as the DVC study's variants."""
     import shutil

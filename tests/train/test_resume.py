@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
 import torch
 
 from tests.train.conftest import tiny_params, write_params
@@ -36,6 +37,8 @@ def _weights(out: Path) -> dict[str, torch.Tensor]:
     return weights
 
 
+@pytest.mark.slow
+@pytest.mark.training
 def test_sigkill_then_resume_equals_uninterrupted_run(tmp_path):
     # enough updates after the first checkpoint that the kill lands well before the end
     params = tiny_params(tmp_path, seeds=list(SEEDS), steps=960, checkpoint_every=80, log_every=80)

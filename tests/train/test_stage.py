@@ -12,8 +12,9 @@ import yaml
 from pipeline.errors import ConfigError
 from pipeline.sim.references import load_references
 from pipeline.stages.train import cli
+from pipeline.train.config import case_axes
 from pipeline.train.export import load_meta
-from pipeline.train.run import Member, case_axes, train, train_members
+from pipeline.train.run import Member, train, train_members
 from tests.train.conftest import tiny_params, write_params
 
 
@@ -23,6 +24,7 @@ def _run(params_path: Path, out: Path, case: str = "EFE") -> int:
                 "--checkpoints", str(out / "checkpoints"), "--live", str(out / "live")])
 
 
+@pytest.mark.training
 @pytest.mark.filterwarnings("ignore:`torch.jit.load` is deprecated:DeprecationWarning")  # what the device loads
 def test_stage_writes_a_model_dir_config_and_curves_per_seed(tmp_path, caplog):
     caplog.set_level(logging.INFO)
@@ -58,6 +60,7 @@ def test_stage_writes_a_model_dir_config_and_curves_per_seed(tmp_path, caplog):
     assert "training 480 environment steps per member (2 members" in caplog.text
 
 
+@pytest.mark.training
 def test_fewer_seeds_replace_the_case_directory(tmp_path):
     params = tiny_params(tmp_path, steps=160)
     assert _run(write_params(tmp_path, params), tmp_path) == 0
@@ -88,6 +91,7 @@ def test_unknown_train_key_is_rejected(tmp_path, capsys):
     assert "stepz" in capsys.readouterr().err
 
 
+@pytest.mark.training
 def test_checkpoint_of_other_configuration_is_refused(tmp_path):
     params = tiny_params(tmp_path)
     refs = load_references(tmp_path / "refs")
@@ -97,6 +101,7 @@ def test_checkpoint_of_other_configuration_is_refused(tmp_path):
         train("EFE", params, refs, checkpoint_dir=tmp_path / "ck", progress=False)
 
 
+@pytest.mark.training
 def test_training_logs_suppression_of_finished_episodes(tmp_path):
     params = tiny_params(tmp_path)
     out = train("EFE", params, load_references(tmp_path / "refs"), progress=False)
@@ -106,6 +111,7 @@ def test_training_logs_suppression_of_finished_episodes(tmp_path):
             "train/reward/unwanted"} <= rows[-1].keys()
 
 
+@pytest.mark.training
 def test_checkpoint_of_other_seeds_is_refused_naming_both_lists(tmp_path):
     params = tiny_params(tmp_path)
     refs = load_references(tmp_path / "refs")
@@ -121,6 +127,7 @@ def test_duplicate_seeds_are_rejected(tmp_path, capsys):
     assert "train.seeds must be a non-empty list of distinct integers" in capsys.readouterr().err
 
 
+@pytest.mark.training
 def test_members_of_different_cases_train_together_each_on_its_axes(tmp_path):
     params = tiny_params(tmp_path)
     members = [Member("EFE", 0), Member("SFE", 0)]
@@ -146,6 +153,7 @@ def _patient_params(tmp_path: Path, **train) -> dict:
     return params
 
 
+@pytest.mark.training
 @pytest.mark.filterwarnings("ignore:`torch.jit.load` is deprecated:DeprecationWarning")
 def test_generic_baseline_trains_beside_the_patient_seeds_in_one_batch(tmp_path):
     params = _patient_params(tmp_path, generic_baseline=True)
@@ -164,6 +172,7 @@ def test_generic_baseline_trains_beside_the_patient_seeds_in_one_batch(tmp_path)
     assert summary["n_seeds"] == 2 and summary["generic"]["n_seeds"] == 2
 
 
+@pytest.mark.training
 def test_generic_members_train_on_the_generic_ranges(tmp_path):
     params = _patient_params(tmp_path)
     out = train_members([Member("auto", 0), Member("auto", 0, "generic")], params, load_references(tmp_path / "refs"),
@@ -181,6 +190,7 @@ def test_case_axes():
         case_axes("EFE-EFE")
 
 
+@pytest.mark.training
 def test_a_larger_budget_continues_from_the_finished_run(tmp_path):
     params = tiny_params(tmp_path)
     refs = load_references(tmp_path / "refs")
@@ -191,6 +201,7 @@ def test_a_larger_budget_continues_from_the_finished_run(tmp_path):
     assert all(b > a for a, b in zip(first.training_steps, more.training_steps))
 
 
+@pytest.mark.training
 @pytest.mark.parametrize("assignment", ["cyclic", "random"])
 def test_cyclic_assignment_makes_one_batched_update_serve_every_seed(tmp_path, assignment):
     from pipeline.train.run import build
