@@ -19,7 +19,7 @@ venv: $(STAMP)
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -c constraints.txt -e '.[test]'
+	$(BIN)/python -m pip install -q -c constraints.txt -e '.[test,bench]'
 	touch $(STAMP)
 
 repro: $(STAMP)
@@ -31,18 +31,10 @@ test: $(STAMP)
 
 bench: bench-imu bench-env bench-reward bench-allocation bench-agent
 
-# ParaDigMa (the wrist tremor benchmark's reference) needs pandas<3: its own environment.
-PARADIGMA_VENV  := .venv-paradigma
-PARADIGMA_STAMP := $(PARADIGMA_VENV)/.installed-stamp
-
-$(PARADIGMA_STAMP): bench/paradigma-constraints.txt
-	test -x $(PARADIGMA_VENV)/bin/python || $(PYTHON) -m venv $(PARADIGMA_VENV)
-	$(PARADIGMA_VENV)/bin/python -m pip install -q -c bench/paradigma-constraints.txt paradigma
-	touch $(PARADIGMA_STAMP)
-
-bench-imu: $(STAMP) $(PARADIGMA_STAMP)
+# the wrist tremor estimator beside ParaDigMa (the bench extra installs it)
+bench-imu: $(STAMP)
 	$(BIN)/python -m bench.imu
-	$(BIN)/python -m bench.wrist --paradigma-python $(PARADIGMA_VENV)/bin/python
+	$(BIN)/python -m bench.wrist
 
 bench-env: $(STAMP)
 	$(BIN)/python -m bench.physics

@@ -1,6 +1,6 @@
 # Generated from conf/ by `python -m pipeline.config`; DVC rewrites it on `dvc exp run`.
 data:
-  subjects: [virtual_01, virtual_02]
+  subjects: [virtual_01, virtual_02, virtual_03]
 ingest:
   target_rate_hz: null
   antialias: true
@@ -12,9 +12,9 @@ ingest:
     rest: {gyro_threshold_rad_s: 0.15, min_rest_s: 0.5, acc_tolerance_m_s2: 1.0}
     gyro_units: {max_rate_rad_s: 35.0, lowpass_hz: 2.0, min_path_deg: 10.0, ratio_limit: 7.6}
 fusion: {use_magnetometer: true, correction_rate: 25.0, gyro_noise: 0.003, bias_walk: 2.0e-05, acc_lowpass_time: 3.0,
-  acc_noise: 0.01, acc_dynamic_gain: 0.5, acc_gate: 2.0, mag_noise: 0.2, mag_norm_gate: 0.1, mag_dip_gate_deg: 5.0,
-  mag_innovation_gate_deg: 45.0, mag_reference_time: 1.0, rest_filter_time: 0.5, rest_gyro: 0.035, rest_acc: 0.3,
-  rest_rate_max: 0.1, rest_time: 0.5, rest_noise: 0.012, tilt_init_std_deg: 5.0, heading_init_std_deg: 10.0,
+  acc_noise: 0.01, mag_noise: 0.1, mag_norm_gate: 0.1, mag_dip_gate_deg: 5.0, mag_undisturbed_time: 0.0,
+  mag_innovation_gate_deg: 45.0, mag_reference_time: 1.0, rest_filter_time: 0.5, rest_gyro: 0.035, rest_acc: 0.5,
+  rest_bias_max: 0.035, rest_time: 0.5, rest_noise: 0.012, tilt_init_std_deg: 5.0, heading_init_std_deg: 10.0,
   bias_init_std: 0.02, smoother: rts}
 reference:
   rate_hz: 40.0
@@ -102,7 +102,6 @@ sim:
     assignment: random
     max_deviation_deg: 360.0
     slow_torque_hz: 1.0
-    drift: torque
     action: force
     allocation_iterations: 30
     axis_balance: 1.0
@@ -110,9 +109,21 @@ sim:
     residual_scale: 0.5
     residual_tremor_ref: 0.0
     observation: {mode: paper, force_history: 3, tremor_history: 6, pose_history: 2, sensor_history: 4,
-      angle_noise_deg: 0.5, rate_noise: 0.02, slow_torque: true}
-    reward: {w_axis: 0.5, w_torque: 0.9, w_force: 0.25, w_smooth: 0.05, w_unwanted: 1.0, torque_eps: 0.05,
-      unwanted_scale: 0.25, w_drift: 1.0, drift_scale_deg: 2.0}
+      angle_noise_deg: 0.5, rate_noise: 0.02, slow_torque: true, tremor_estimate: false}
+    reward:
+      form: relative
+      relative:
+        w_suppression: 1.0
+        suppression_clip: 3.0
+        band_hz: [3.0, 13.0]
+        w_drift: 1.0
+        drift_scale_deg: 30.0
+        w_unwanted: 0.0
+        w_force: 0.05
+        w_smooth: 0.05
+      paper: {w_axis: 0.5, w_torque: 0.9, w_force: 0.25, w_smooth: 0.05, w_unwanted: 1.0, torque_eps: 0.05,
+        unwanted_scale: 0.25, w_drift: 1.0, drift_scale_deg: 2.0}
+      drift: torque
   dt: 0.025
   body: {mass: 81.5, hand_length: 0.19}
   anatomy:
@@ -147,14 +158,19 @@ sim:
     test_source: ''
     patient: ''
     patient_dir: processed/tremor
+    patient_axes: ''
     patient_train:
       frequency_hz: 0.25
       amplitude: [0.8, 1.25]
       harmonic_db: 3.0
+      modulation_depth: 0.1
+      modulation_hz: 0.05
     patient_test:
       frequency_hz: 0.5
       amplitude: [0.6, 1.5]
       harmonic_db: 6.0
+      modulation_depth: 0.2
+      modulation_hz: 0.1
   randomisation:
     train:
       anatomy_scale: [0.9, 1.1]
@@ -165,6 +181,8 @@ sim:
       amplitude: [0.1, 1.0]
       a1_db: [-5.0, 0.0]
       a2_db: [-20.0, -10.0]
+      modulation_depth: [0.0, 0.0]
+      modulation_hz: [0.0, 0.0]
     test:
       anatomy_scale: [0.875, 1.125]
       precision: [0.96, 1.04]
@@ -174,12 +192,15 @@ sim:
       amplitude: [0.05, 1.05]
       a1_db: [-5.0, 0.0]
       a2_db: [-20.0, -10.0]
+      modulation_depth: [0.0, 0.0]
+      modulation_hz: [0.0, 0.0]
 agent: {zs_dim: 32, encoder_hidden: 32, critic_hidden: 32, actor_hidden: 32, lr: 0.001, weight_decay: 0.0,
   discount: 0.5, target_update_interval: 250, policy_update_interval: 2, updates_per_transition: 0.25,
   lap_alpha: 0.4, lap_min_priority: 1.0, buffer_size: 1000000, batch_size: 128, per_group_replay: false,
   group_capacity: 250000, batch_per_group: 128, exploration_noise: 0.1, noise_type: gaussian, pink_beta: 1.0,
-  target_policy_noise: 0.2, target_noise_clip: 0.5, noise_decay: false, start_steps: 4000, use_checkpoints: true,
-  checkpoint_reset_weight: 0.9, steps_before_checkpointing: 750000, max_eps_early: 1, max_eps_late: 20}
+  target_policy_noise: 0.2, target_noise_clip: 0.5, noise_decay: false, start_steps: 4000, bc_weight: 0.0,
+  bc_anneal_steps: 0, bc_floor: 0.0, demo_noise: 0.1, use_checkpoints: true, checkpoint_reset_weight: 0.9,
+  steps_before_checkpointing: 750000, max_eps_early: 1, max_eps_late: 20}
 train:
   seeds: [0, 1, 2]
   steps: 120000
@@ -189,9 +210,12 @@ train:
   threads: 1
   device: auto
   subjects: [virtual_01]
+  fallback_subjects: [endrei2025, virtual_01]
   reference_dir: processed/reference
   ranges: train
   assignment: cyclic
+  teacher: none
+  teacher_drift_weight: 0.0
   generic_baseline: false
 evaluate:
   episodes_per_recording: 2

@@ -39,6 +39,7 @@ SIDEWAYS: dict[tuple[str, str], str] = {
 #: Imports that may sit inside a function (module prefix → why): optional heavy dependencies only.
 LAZY: dict[str, str] = {
     "hydra": "Hydra's composition, needed by pipeline.config.compose alone, not by every stage that imports the module",
+    "skdh": "scikit-digital-health (seconds to import), needed only to read an Axivity .cwa subject",
     "pipeline.sim.bullet": "pybullet's renderer, loaded only where frames are drawn (a failing renderer leaves no animation)",
 }
 

@@ -36,7 +36,7 @@ the step just taken (so the last step of an ended episode is fully reported):
 | hand_pos, hand_pos_free | [N, 3] m | hand centre of mass after the step, torso frame |
 | tremor_mask | [N, 7] bool | tremor axes |
 | group, reference_index, step, episode_index | [N] int | movement group, recording, step index k, episode counter |
-| reward_terms | {axis, torque, force, smooth, unwanted, drift: [N]} | unweighted terms (``pipeline.sim.reward``) |
+| reward_terms | {term: [N]} | unweighted terms of the reward's form: suppression, drift, unwanted, force, smooth (``relative``) or axis, smooth, torque, force, unwanted, drift (``paper``; ``pipeline.sim.reward``) |
 
 Every step returns new arrays (some are views of that step's own arrays) that later steps never
 modify, as gymnasium asks. ``reset`` returns the obs and q_ref, reference_index, group,
@@ -84,8 +84,9 @@ from pipeline.sim.observe import make_observation_mode
 from pipeline.sim.plant import Plant, PlantStep
 from pipeline.sim.randomisation import patient_ranges, sample_episode_params
 from pipeline.sim.references import Reference, load_references
-from pipeline.sim.reward import TERMS, EnvReward
+from pipeline.sim.reward import EnvReward
 from pipeline.sim.tremor import TremorGenerator, axis_mask, load_patient_tremor, resolve_case
+from pipeline.sim.wrist_rate import place_wrist_tremor
 
 
 class _Step(NamedTuple):
@@ -93,7 +94,7 @@ class _Step(NamedTuple):
 
     obs: np.ndarray  # [N, dim] float32
     reward: np.ndarray  # [N]
-    terms: np.ndarray  # [N, 6] unweighted reward terms, ``reward.TERMS`` order
+    terms: np.ndarray  # [N, n_terms] unweighted reward terms, ``reward_fn.terms`` order
     physics: PlantStep  # torques, states of the arm and the twin, forces, kinematics, step, ends
 
 
@@ -125,11 +126,14 @@ class TremorExoVectorEnv(VectorEnv):
         self.dt, self.seed_value = float(phys.dt), int(seed)
         self.patient = load_patient_tremor(phys.tremor)  # None unless sim.tremor uses a patient's tremor
         on_patient = self.patient is not None and phys.tremor.source_for(ranges) == "patient"
+        self.case = resolve_case(case or cfg.tremor_axes, self.patient, cfg.tremor_axes)
+        self.tremor_mask = axis_mask(self.case)
+        if on_patient and self.patient.wrist is not None:  # a wrist patient: its torque placed on the case's axes
+            self.patient = place_wrist_tremor(self.patient, self.tremor_mask, phys.anatomy.matrices(),
+                                              np.concatenate([r.q_ref for r in self.references]), self.dt)
         self.ranges = getattr(phys.randomisation, ranges)
         if on_patient:
             self.ranges = patient_ranges(self.ranges, self.patient, getattr(phys.tremor, f"patient_{ranges}"))
-        self.case = resolve_case(case or cfg.tremor_axes, self.patient)
-        self.tremor_mask = axis_mask(self.case)
         self.assignment = assignment or cfg.assignment
         if self.assignment not in ASSIGNMENTS:
             raise ValueError(f"assignment must be one of {ASSIGNMENTS}, got {self.assignment!r}")
@@ -141,19 +145,21 @@ class TremorExoVectorEnv(VectorEnv):
         self.exo = CableExo(phys.exo, hand_length=phys.body.hand_length)
         self.f_max, self.n_cables = self.exo.f_max, self.exo.n_cables
         self.nominal_anatomy = phys.anatomy.matrices()
-        self.tremor = TremorGenerator(phys.tremor, self.patient.axis_scale(np.asarray(phys.tremor.max_torque)) if on_patient else None)
+        self.tremor = (TremorGenerator(phys.tremor, self.patient.axis_scale(np.asarray(phys.tremor.max_torque)), self.patient.normalise)
+                       if on_patient else TremorGenerator(phys.tremor))
         self.max_tremor_torque = self.tremor.max_torque
-        peak_torque = self.tremor.max_torque * self.tremor.axis_scale  # N·m per joint, the patient's scale included
+        peak_torque = self.tremor.max_torque * self.tremor.axis_scale  # N·m per joint, the patient's scale included (a wrist patient's: its fundamental)
         self.axis_weights = tremor_axis_weights(peak_torque, self.tremor_mask, cfg.axis_balance)
         self.residual_authority = residual_authority(cfg, peak_torque, self.tremor_mask)
         self.max_deviation = np.deg2rad(cfg.max_deviation_deg)
         self.plant = Plant(self.references, n, self.dt, self.exo, self.tremor, self.tremor_mask, self.nominal_anatomy,
                            cfg.slow_torque_hz, self.max_deviation)
         self.dynamics, self.slow_alpha, self.compliance = self.plant.dynamics, self.plant.slow_alpha, self.plant.compliance
-        self.reward_fn = EnvReward(cfg.reward, cfg.drift, self.exo, self.max_tremor_torque, self.tremor_mask, n,
-                                   self.slow_alpha)
+        self.reward_fn = EnvReward(cfg.reward, self.exo, self.max_tremor_torque, self.tremor_mask, n, self.slow_alpha,
+                                   self.plant)
         self.obs_buffer = ObservationBuffer(cfg.observation, n, self.exo.names)
-        self.obs_mode = make_observation_mode(self.obs_buffer, self.plant, self.exo, self.max_tremor_torque)
+        self.obs_mode = make_observation_mode(self.obs_buffer, self.plant, self.exo, self.max_tremor_torque,
+                                              self.nominal_anatomy)
         self._ref_group = np.array([r.group for r in self.references])
         self._episode = np.zeros(n, dtype=np.int64)
         self._episode_info: dict[str, np.ndarray] = {}  # per-episode info entries (reset_envs)
@@ -250,7 +256,7 @@ class TremorExoVectorEnv(VectorEnv):
             "hand_pos_free": p.joints[n:, 3],
             **self.episode_info(),
             "step": p.step,
-            "reward_terms": dict(zip(TERMS, s.terms.T)),
+            "reward_terms": dict(zip(self.reward_fn.terms, s.terms.T)),
         }
 
     # ---------------------------------------------------------------------------------- actions

@@ -28,9 +28,10 @@ def test_the_default_configuration_is_named_and_its_differences_listed(tmp_path)
     assert described.layout == "cuff" and described.observation == "paper"
     assert described.agent == "td7_budget with 1 setting(s) changed"
     assert described.seeds == params["train"]["seeds"]
-    assert described.reward == params["sim"]["env"]["reward"]
+    reward = params["sim"]["env"]["reward"]
+    assert described.reward == {"form": "relative", **reward["relative"]}
     keys = {k for k, _, _ in described.differences}
-    assert {"sim.exo.name", "train.steps", "agent.lr", "sim.env.reward.w_drift"} <= keys
+    assert {"sim.exo.name", "train.steps", "agent.lr", "sim.env.reward.form"} <= keys
     assert described.revision == "unknown"  # tmp_path is no git checkout
     text = "\n".join(provenance.markdown_lines(described))
     assert "| `agent.lr` | 0.123 | 0.0003 |" in text and "actuator layout: **cuff**" in text
@@ -53,8 +54,8 @@ def test_git_revision_names_the_commit_and_uncommitted_changes(tmp_path):
 def test_the_study_header_names_the_study_modes_and_the_action(tmp_path):
     study = provenance.describe(compose(["experiment=study"]), tmp_path)
     assert study.observation == "paper, sensor (study)"
-    assert study.action == "force actions, torque drift"
+    assert study.action == "force actions"
     both = compose(["study.observations=[sensor]", "sim.env.action=torque"])
     described = provenance.describe(both, tmp_path)
     assert described.observation == "paper (per-case stages); sensor (study)"
-    assert "torque actions, torque drift" in "\n".join(provenance.markdown_lines(described))
+    assert "torque actions" in "\n".join(provenance.markdown_lines(described))

@@ -88,12 +88,13 @@ def test_experiment_residual_is_the_study_with_the_residual_and_reward_switches_
     residual, study = compose(["experiment=residual"]), compose(["experiment=study"])
     env, reward = residual["sim"]["env"], residual["sim"]["env"]["reward"]
     assert (env["residual"], env["residual_scale"], env["residual_tremor_ref"]) == ("baseline", 0.1, 10.0)
-    assert (reward["w_drift"], reward["unwanted_scale"]) == (0.0, 2.5)
-    assert study["sim"]["env"]["reward"]["w_drift"] > 0  # the preset switches the study's drift term off
+    assert (reward["form"], reward["paper"]["w_drift"], reward["paper"]["unwanted_scale"]) == ("paper", 0.0, 2.5)
+    assert study["sim"]["env"]["reward"]["form"] != "paper"  # the preset switches the study's reward form
     for key in ("residual", "residual_scale", "residual_tremor_ref"):
         study["sim"]["env"][key] = env[key]
+    study["sim"]["env"]["reward"]["form"] = "paper"
     for key in ("w_drift", "unwanted_scale"):
-        study["sim"]["env"]["reward"][key] = reward[key]
+        study["sim"]["env"]["reward"]["paper"][key] = reward["paper"][key]
     assert residual == study
 
 

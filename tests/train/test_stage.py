@@ -11,6 +11,7 @@ import yaml
 
 from pipeline.errors import ConfigError
 from pipeline.sim.references import load_references
+from pipeline.sim.reward import RELATIVE_TERMS
 from pipeline.stages.train import cli
 from pipeline.train.config import case_axes
 from pipeline.train.export import load_meta
@@ -47,7 +48,7 @@ def test_stage_writes_a_model_dir_config_and_curves_per_seed(tmp_path, caplog):
         assert all(isinstance(v, torch.Tensor) for v in actor.values())
         actors.append(actor)
         curves = tmp_path / "live" / "EFE" / f"seed_{seed}" / "plots" / "metrics" / "train"
-        for name in ("return.tsv", "suppression/EFE.tsv", "reward/torque.tsv", "steps_per_s.tsv"):
+        for name in ("return.tsv", "suppression/EFE.tsv", "reward/suppression.tsv", "steps_per_s.tsv"):
             assert (curves / name).exists(), name
     assert any(not torch.equal(actors[0][k], actors[1][k]) for k in actors[0]), "two seeds, the same weights"
     # the curves' directory holds curves only (DVC plots); the compact summary sits beside it (DVC metrics)
@@ -107,8 +108,7 @@ def test_training_logs_suppression_of_finished_episodes(tmp_path):
     out = train("EFE", params, load_references(tmp_path / "refs"), progress=False)
     rows = [r for h in out.histories for r in h if "train/suppression/EFE" in r]
     assert rows and all(np.isfinite(r["train/suppression/EFE"]) for r in rows)
-    assert {"train/reward/axis", "train/reward/torque", "train/reward/force", "train/reward/smooth",
-            "train/reward/unwanted"} <= rows[-1].keys()
+    assert {f"train/reward/{t}" for t in RELATIVE_TERMS} <= rows[-1].keys()
 
 
 @pytest.mark.training
@@ -209,6 +209,9 @@ def test_cyclic_assignment_makes_one_batched_update_serve_every_seed(tmp_path, a
     from pipeline.sim.references import make_reference_parquet
 
     params = tiny_params(tmp_path, seeds=[0, 1, 2], assignment=assignment, steps=960)
+    # every episode end is an assessment's end (TD7's early phase throughout): the late phase's
+    # assessments of up to max_eps_late episodes end on each seed's own returns, apart by design
+    params["agent"]["steps_before_checkpointing"] = 10**6
     # eight recordings, of 53 and 61 steps: seeds that draw their own recordings end episodes apart
     refs = load_references([make_reference_parquet(tmp_path, "S02", takes=2, n_steps=(53, 61))])
     setup = build([Member("EFE", s) for s in (0, 1, 2)], params, refs)
