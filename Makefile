@@ -1,6 +1,7 @@
 # Two commands do all the set-up on a fresh machine:
 #   make repro   create .venv, install pinned dependencies, run the whole DVC pipeline
 #   make test    the same set-up, then the test suite
+#   make test-fast  the same set-up, then the unit tests (no DVC runs, no training through the stages)
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
@@ -12,7 +13,7 @@ export PYTHONUNBUFFERED = 1
 # dvc.yaml's commands call `python`: the virtual environment's.
 export PATH := $(CURDIR)/$(VENV)/bin:$(PATH)
 
-.PHONY: venv repro test bench bench-imu bench-env bench-reward bench-allocation bench-agent params import-endrei clean-venv
+.PHONY: venv repro test test-fast bench bench-imu bench-env bench-reward bench-allocation bench-agent params import-endrei clean-venv
 
 venv: $(STAMP)
 
@@ -28,6 +29,10 @@ repro: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# The tests but those marked slow, dvc or training (pyproject.toml's markers): the unit tests.
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not slow and not dvc and not training"
 
 bench: bench-imu bench-env bench-reward bench-allocation bench-agent
 

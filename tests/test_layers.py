@@ -31,7 +31,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
 #: The imports allowed between two units of one layer, importer → imported, and why.
 SIDEWAYS: dict[tuple[str, str], str] = {
     ("report", "study"): "the project's report carries the study's section",
-    ("tremor", "imu"): "the tremor identification reads the IMU side's full-rate joint angles and subject.yaml",
+    ("tremor", "imu"): "the tremor identification reads the IMU side's full-rate joint angles, subject.yaml and the ingest table",
     ("config", "errors"): "configuration errors are ConfigErrors",
     ("config", "io"): "params.yaml is written atomically",
 }
@@ -190,6 +190,8 @@ def test_the_module_level_imports_form_no_cycle():
 @pytest.mark.parametrize("unit_name, source, check, problem", [
     ("train", "from pipeline.evaluate.metrics import effort\n", against_layers, "a higher layer"),
     ("tremor", "from pipeline.sim.anatomy import JointDynamics\n", against_layers, "a higher layer"),
+    ("tremor", "from pipeline.sim.wrist_rate import free_arm_sensor\n", against_layers, "a higher layer"),
+    ("imu", "from pipeline.tremor.sensors import tremor_paths\n", against_layers, "of its own layer"),
     ("sim", "from pipeline.agent import TD7\n", against_layers, "of its own layer"),
     ("study", "from pipeline.stages.train import main\n", against_layers, "a higher layer"),
     ("sim", "def f():\n    from pipeline.arm import JOINTS\n", inside_functions, "_probe.py:2 imports pipeline.arm"),
