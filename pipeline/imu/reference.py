@@ -168,8 +168,8 @@ def calibrate_subject(
     cfg: CalibrationConfig,
 ) -> SubjectCalibration:
     """Mount every sensor of a subject on its segment (see the module docstring)."""
-    segments = set(recordings[0].sensors)
-    mode = resolve_heading_mode(mode, magnetometer, segments)
+    segments = list(recordings[0].sensors)  # the table's order, not a set's: the metadata is reproducible
+    mode = resolve_heading_mode(mode, magnetometer, set(segments))
     lengths = {}
     for r in recordings:
         start, end = _windows(r, cfg)

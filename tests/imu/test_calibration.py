@@ -107,6 +107,18 @@ def _worst_rmse(recs, truth, cfg, mode, magnetometer, segments=("torso", "upper_
     return worst
 
 
+@pytest.mark.parametrize("order", [("torso", "upper_arm", "forearm"), ("upper_arm", "forearm", "torso"),
+                                   ("forearm", "torso", "upper_arm")])
+def test_the_calibration_lists_the_sensors_in_the_recordings_order(order):
+    """The reference table's metadata is reproducible: its sensors follow the recordings' order, not
+    a set's (which changes with the interpreter's string hashing)."""
+    rng = np.random.default_rng(3)
+    r_gs = am.misaligned(rng, 8.0)
+    recs, _ = _recordings({s: r_gs[s] for s in order}, True, rng)
+    calib = calibrate_subject(recs, {s: am.NOMINAL[s] for s in order}, True, "magnetometer", CalibrationConfig())
+    assert list(calib.sensors) == list(order)
+
+
 @pytest.mark.parametrize("shared, mode", [(True, "magnetometer"), (False, "static_pose")])
 def test_calibration_removes_misalignment_and_filter_heading(shared, mode):
     rng = np.random.default_rng(3)
