@@ -1,7 +1,8 @@
 """Every stage of dvc.yaml depends on all the code it runs, named as whole packages.
 
 Each stage's module (``python -m pipeline.stages.<stage>`` in its ``cmd``) is imported in a fresh
-interpreter; every module of ``pipeline`` it loads must lie in one of the stage's code deps (the
+interpreter (forked, one per stage, from one that has loaded the heavy third-party libraries but no
+module of ``pipeline``); every module of ``pipeline`` it loads must lie in one of the stage's code deps (the
 ``pipeline/...`` paths of ``deps``; a ``foreach`` stage's ``${item}`` paths are data). Code deps are
 whole packages (``pipeline/sim``), top-level modules (``pipeline/arm.py``) or stage scripts, and
 each is used, so that a change in any module a stage runs reruns it and no other change does.
@@ -23,11 +24,32 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 
+#: Imports the heavy third-party libraries once (some 4 s together; they load no ``pipeline`` module),
+#: then per stage module in argv forks a child that imports it and reports the files of the
+#: ``pipeline`` modules then loaded: {module: files} or {module: {"error": traceback}}, as JSON.
 LOADED = """
-import importlib, json, sys
-importlib.import_module(sys.argv[1])
-print(json.dumps(sorted({m.__file__ for k, m in list(sys.modules.items())
-                         if (k == "pipeline" or k.startswith("pipeline.")) and getattr(m, "__file__", None)})))
+import importlib, json, os, sys, traceback
+import matplotlib.pyplot, numpy, pandas, scipy.linalg, scipy.signal, scipy.spatial, torch, dvclive  # noqa: F401
+assert not [k for k in sys.modules if k == "pipeline" or k.startswith("pipeline.")]
+out = {}
+for module in sys.argv[1:]:
+    r, w = os.pipe()
+    if os.fork() == 0:
+        os.close(r)
+        try:
+            importlib.import_module(module)
+            got = sorted({m.__file__ for k, m in list(sys.modules.items())
+                          if (k == "pipeline" or k.startswith("pipeline.")) and getattr(m, "__file__", None)})
+        except BaseException:
+            got = {"error": traceback.format_exc()}
+        with os.fdopen(w, "w") as f:
+            json.dump(got, f)
+        os._exit(0)
+    os.close(w)
+    with os.fdopen(r) as f:
+        out[module] = json.load(f)
+    os.wait()
+print(json.dumps(out))
 """
 
 
@@ -51,13 +73,13 @@ def loaded_by_every_stage() -> dict[str, list[str]]:
     """stage module → the files of the ``pipeline`` modules importing it loads (relative to the root)."""
     modules = sorted({m for m, _ in stages().values()})
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
-    procs = {m: subprocess.Popen([sys.executable, "-c", LOADED, m], cwd=ROOT, env=env, text=True,
-                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE) for m in modules}
+    proc = subprocess.run([sys.executable, "-c", LOADED, *modules], cwd=ROOT, env=env, text=True,
+                          capture_output=True, timeout=300)
+    assert proc.returncode == 0, f"importing the stages failed:\n{proc.stderr}"
     out = {}
-    for m, proc in procs.items():
-        stdout, stderr = proc.communicate(timeout=300)
-        assert proc.returncode == 0, f"importing {m} failed:\n{stderr}"
-        out[m] = [Path(f).resolve().relative_to(ROOT).as_posix() for f in json.loads(stdout)]
+    for m, files in json.loads(proc.stdout).items():
+        assert isinstance(files, list), f"importing {m} failed:\n{files['error']}"
+        out[m] = [Path(f).resolve().relative_to(ROOT).as_posix() for f in files]
     return out
 
 
