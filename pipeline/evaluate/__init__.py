@@ -11,7 +11,7 @@
                    profiles across seeds × episodes (rliable's estimators)
 - ``report``       Markdown tables beside the paper's figures, PNG figures
 - ``curves``       the report's training-curve section (dvclive)
-- ``provenance``   the report's header: configuration, git revision, differences from experiment=paper
+- ``provenance``   the report's header: configuration, git revision, differences from experiment=paper_full
 
 Definitions: docs/metrics.md.
 """

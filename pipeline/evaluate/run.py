@@ -309,11 +309,11 @@ def animation_frames(ep: Episode | None, sim: Any, cfg: EvaluateConfig) -> list[
         return []
 
 
-def write_outputs(ev: Evaluation, root: Path = Path("."), group: str = "", metrics_group: str | None = None
-                  ) -> dict[str, Path]:
+def write_outputs(ev: Evaluation, root: Path = Path("."), group: str = "", metrics_group: str | None = None,
+                  dvc_views: bool = True) -> dict[str, Path]:
     """Write the case's outputs atomically (module docstring); returns their paths. ``group``: a
     sub-directory of each output directory (e.g. ``study/paper``); ``metrics_group``: the metrics'
-    own (default: ``group``)."""
+    own (default: ``group``); ``dvc_views`` False: the evaluation directory only (no metrics, no plots)."""
     metrics_dir = root / "metrics" / (group if metrics_group is None else metrics_group)
     paths = {"metrics": metrics_dir / f"{ev.case}.json", "evaluation": root / "evaluation" / group / ev.case,
              "plots": root / "plots" / group / ev.case}
@@ -329,6 +329,8 @@ def write_outputs(ev: Evaluation, root: Path = Path("."), group: str = "", metri
         axis.to_csv(tmp / "tremor_axis.csv", index=False, float_format="%.6g")
         if ev.frames:
             write_gif(tmp / "arm.gif", ev.frames, ev.config.gif_fps)
+    if not dvc_views:
+        return {"evaluation": paths["evaluation"]}
     with atomic_dir(paths["plots"]) as tmp:
         tmp.chmod(0o755)
         for name, frame in ev.series.items():
