@@ -20,7 +20,7 @@ import yaml
 
 from pipeline.errors import DataError
 from pipeline.evaluate.run import SUMMARY_FILE, read_evaluation
-from pipeline.study.config import STUDY_FILE, group_name
+from pipeline.study.config import BEYOND_DIR, STUDY_FILE, group_name
 
 
 @dataclass
