@@ -35,7 +35,8 @@ from pipeline.config import CONF_DIR, load_params  # noqa: E402
 from pipeline.sim.baselines import make_controller  # noqa: E402
 from pipeline.sim.references import load_references, make_reference_parquet  # noqa: E402
 from pipeline.sim.vector_env import make_vector_env  # noqa: E402
-from pipeline.train.run import reference_files, train_config  # noqa: E402
+from pipeline.train.config import reference_files  # noqa: E402
+from pipeline.train.run import train_config  # noqa: E402
 
 AXES = ("SFE", "SAA", "SEIR", "EFE")
 BAND_HZ = (3.0, 13.0)

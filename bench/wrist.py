@@ -45,12 +45,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from pipeline.body import D_NOMINAL, I_NOMINAL, K_NOMINAL
 from pipeline.config import PARAMS_FILE, load_typed
 from pipeline.imu import virtual_subject as vs
 from pipeline.imu import virtual_wrist as vw
 from pipeline.imu.formats import MOVEMENTS, SUBJECT_FILE, load_subject
 from pipeline.imu.ingest import ingest_subject
-from pipeline.sim.anatomy import D_NOMINAL, I_NOMINAL, K_NOMINAL
 from pipeline.sim.references import load_references, make_reference_parquet
 from pipeline.sim.vector_env import make_vector_env
 from pipeline.sim.wrist_rate import free_arm_sensor

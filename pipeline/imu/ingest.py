@@ -38,6 +38,7 @@ from pipeline.imu.formats import (
 )
 from pipeline.imu.readers import RawRecording
 from pipeline.imu.validate import ValidationConfig
+from pipeline.io import read_parquet_metadata
 
 INDEX_COLUMNS: tuple[str, ...] = ("recording", "movement", "take", "t")
 #: ``*.truth.csv``: our CSV layout (comma, one header line of exactly its columns).
@@ -225,8 +226,6 @@ def table_metadata(spec: SubjectSpec, rate_hz: float) -> dict[str, Any]:
 
 def read_imu_table(path: str | Path) -> tuple[pd.DataFrame, dict[str, Any]]:
     """A processed IMU table and its metadata (see the module docstring)."""
-    from pipeline.io import read_parquet_metadata
-
     return pd.read_parquet(path), read_parquet_metadata(path)
 
 

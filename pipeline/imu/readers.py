@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import tsdf
 
 from pipeline.errors import DataError
 from pipeline.imu.formats import (
@@ -304,8 +305,6 @@ def read_tsdf(path: Path, sensor: SensorSpec, layout: ImportDescription) -> RawR
     """A TSDF recording: ``path`` is its ``*_meta.json``; the time channel ``time`` and the
     channels ``import.columns`` names (ParaDigMa's ``accelerometer_x`` ... ``gyroscope_z`` by
     default) come from the binary files it describes, scaled by ``scale_factors`` where given."""
-    import tsdf
-
     try:
         metas = tsdf.load_metadata_from_path(str(path))
     except Exception as exc:  # the library raises several types for a bad metadata file

@@ -52,7 +52,7 @@ import numpy as np
 from pipeline.arm import MEASURED_JOINTS, N_JOINTS
 from pipeline.sim.allocation import allocate_forces, forces_to_actions
 from pipeline.sim.estimators import TremorTorqueObserver
-from pipeline.sim.observation import ANGLE_SCALE, RATE_SCALE
+from pipeline.sim.observation import ANGLE_SCALE, RATE_SCALE, SLOW_SCALE
 
 _N_MEAS = len(MEASURED_JOINTS)
 
@@ -80,8 +80,6 @@ def drift_rows(obs: np.ndarray, env: Any, m: np.ndarray, weight: float) -> tuple
     block (paper mode) — d_new = α·d_prev + (1 − α)·K⁻¹·M·F, target 0. None where weight ≤ 0."""
     if weight <= 0:
         return None
-    from pipeline.sim.observation import SLOW_SCALE
-
     alpha = env.slow_alpha
     d_prev = env.obs_buffer.view(obs, "slow_torque")[:, 0].astype(float) * SLOW_SCALE  # rad
     w = np.full(env.compliance.shape[0], np.sqrt(weight) / SLOW_SCALE)  # [7] per rad

@@ -1,10 +1,24 @@
-"""Typed configuration of the training stage (``train:`` in params.yaml, ``conf/train/default.yaml``)."""
+"""Typed configuration of the training stage (``train:`` in params.yaml, ``conf/train/default.yaml``),
+the tremor axes a case names (``case_axes``) and the subjects and reference files a case trains on
+(``training_subjects``, ``reference_files``)."""
 
 from __future__ import annotations
 
 import dataclasses
+import logging
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
+
+import numpy as np
+
+from pipeline.arm import JOINTS
+from pipeline.config import section, typed
+from pipeline.errors import ConfigError
+from pipeline.sim.references import has_references
+from pipeline.sim.tremor import TremorConfig
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -36,7 +50,7 @@ class TrainConfig:
     list of names (empty = ``data.subjects``; the shipped subject without tremor by default), or
     ``auto``: the patient's own movements (``sim.tremor.patient``) where its reference table has
     recordings (upper-arm and forearm sensors and movement recordings), else the first of
-    ``fallback_subjects`` that ``data.subjects`` lists (``pipeline.train.run.training_subjects``)."""
+    ``fallback_subjects`` that ``data.subjects`` lists (``training_subjects``)."""
     fallback_subjects: list[str] = field(default_factory=lambda: ["endrei2025", "virtual_01"])
     """``subjects: auto`` without the patient's own references (a wrist-only patient, or no patient's
     tremor): the paper's recordings where they were imported (``make import-endrei``, and endrei2025
@@ -75,3 +89,42 @@ RESUMABLE_FIELDS: frozenset[str] = frozenset({"steps", "checkpoint_every", "log_
 
 def as_dict(cfg: TrainConfig) -> dict:
     return dataclasses.asdict(cfg)
+
+
+def case_axes(case: str) -> np.ndarray:
+    """Joint indices of a case string such as ``SAA-EFE``; ConfigError for an unknown axis."""
+    names = case.split("-")
+    unknown = [n for n in names if n not in JOINTS]
+    if not case or unknown or len(set(names)) != len(names):
+        raise ConfigError("params.yaml", f"case {case!r}: tremor axes must be distinct names of {list(JOINTS)} joined by '-'")
+    return np.array([JOINTS.index(n) for n in names])
+
+
+def training_subjects(cfg: TrainConfig, params: dict[str, Any], root: Path = Path("."), source: str | Path = "params.yaml") -> list[str]:
+    """The subjects whose references are trained and evaluated on: ``train.subjects`` (empty:
+    ``data.subjects``), or for ``auto`` the patient's own (``sim.tremor.patient``, where
+    ``sim.tremor`` uses a patient's tremor and its reference table has recordings), else the first
+    of ``train.fallback_subjects`` in ``data.subjects``. DataError naming the patient's reference
+    file where it is missing; ConfigError where nothing is left."""
+    data = list(section(params, "data.subjects", source))
+    if cfg.subjects != AUTO_SUBJECTS:
+        subjects = list(cfg.subjects) or data
+        if not subjects:
+            raise ConfigError(source, "no subjects to train on (train.subjects and data.subjects are empty)")
+        return subjects
+    tremor = typed(TremorConfig, (params.get("sim") or {}).get("tremor"), source, "sim.tremor")
+    patient = tremor.patient if "patient" in (tremor.source, tremor.test_source) else ""
+    if patient and has_references(root / cfg.reference_dir / f"{patient}.parquet"):
+        return [patient]
+    fallback = [s for s in cfg.fallback_subjects if s in data]
+    if not fallback:
+        raise ConfigError(source, f"train.subjects auto: {'no patient' if not patient else patient + ' has no references'} and "
+                                  f"none of train.fallback_subjects {list(cfg.fallback_subjects)} is in data.subjects {data}")
+    log.info("train.subjects auto: %s's references (%s)", fallback[0],
+             f"{patient} has no arm sensors or movement recordings" if patient else "no patient's tremor")
+    return fallback[:1]
+
+
+def reference_files(cfg: TrainConfig, params: dict[str, Any], root: Path = Path(".")) -> list[Path]:
+    """``<reference_dir>/<subject>.parquet`` for the ``training_subjects``."""
+    return [root / cfg.reference_dir / f"{s}.parquet" for s in training_subjects(cfg, params, root)]

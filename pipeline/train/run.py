@@ -33,30 +33,21 @@ from typing import Any
 
 import numpy as np
 import torch
+from dvclive import Live as DvcLive
+from tqdm import tqdm
 
 from pipeline.agent import TD7, TD7Config, Trained, Trainer
-from pipeline.arm import JOINTS
 from pipeline.config import section, typed
 from pipeline.errors import ConfigError
 from pipeline.sim.baselines import BASELINE_OF_MODE, make_controller
 from pipeline.sim.env_config import ASSIGNMENTS
-from pipeline.sim.references import Reference, has_references, load_references, movement_groups
-from pipeline.sim.tremor import TremorConfig
+from pipeline.sim.references import Reference, load_references, movement_groups
 from pipeline.sim.vector_env import make_vector_env
 from pipeline.train import state as checkpoint
-from pipeline.train.config import AUTO_SUBJECTS, RESUMABLE_FIELDS, TEACHERS, TrainConfig
+from pipeline.train.config import AUTO_SUBJECTS, RESUMABLE_FIELDS, TEACHERS, TrainConfig, case_axes, reference_files
 from pipeline.train.episodes import EpisodeStats, EpisodeSummary
 
 log = logging.getLogger(__name__)
-
-
-def case_axes(case: str) -> np.ndarray:
-    """Joint indices of a case string such as ``SAA-EFE``; ConfigError for an unknown axis."""
-    names = case.split("-")
-    unknown = [n for n in names if n not in JOINTS]
-    if not case or unknown or len(set(names)) != len(names):
-        raise ConfigError("params.yaml", f"case {case!r}: tremor axes must be distinct names of {list(JOINTS)} joined by '-'")
-    return np.array([JOINTS.index(n) for n in names])
 
 
 def resolve_device(name: str) -> torch.device:
@@ -67,36 +58,6 @@ def resolve_device(name: str) -> torch.device:
     if name.startswith("cuda") and not torch.cuda.is_available():
         raise ConfigError("params.yaml", f"train.device={name} but CUDA is not available on this machine")
     return torch.device(name)
-
-
-def training_subjects(cfg: TrainConfig, params: dict[str, Any], root: Path = Path("."), source: str | Path = "params.yaml") -> list[str]:
-    """The subjects whose references are trained and evaluated on: ``train.subjects`` (empty:
-    ``data.subjects``), or for ``auto`` the patient's own (``sim.tremor.patient``, where
-    ``sim.tremor`` uses a patient's tremor and its reference table has recordings), else the first
-    of ``train.fallback_subjects`` in ``data.subjects``. DataError naming the patient's reference
-    file where it is missing; ConfigError where nothing is left."""
-    data = list(section(params, "data.subjects", source))
-    if cfg.subjects != AUTO_SUBJECTS:
-        subjects = list(cfg.subjects) or data
-        if not subjects:
-            raise ConfigError(source, "no subjects to train on (train.subjects and data.subjects are empty)")
-        return subjects
-    tremor = typed(TremorConfig, (params.get("sim") or {}).get("tremor"), source, "sim.tremor")
-    patient = tremor.patient if "patient" in (tremor.source, tremor.test_source) else ""
-    if patient and has_references(root / cfg.reference_dir / f"{patient}.parquet"):
-        return [patient]
-    fallback = [s for s in cfg.fallback_subjects if s in data]
-    if not fallback:
-        raise ConfigError(source, f"train.subjects auto: {'no patient' if not patient else patient + ' has no references'} and "
-                                  f"none of train.fallback_subjects {list(cfg.fallback_subjects)} is in data.subjects {data}")
-    log.info("train.subjects auto: %s's references (%s)", fallback[0],
-             f"{patient} has no arm sensors or movement recordings" if patient else "no patient's tremor")
-    return fallback[:1]
-
-
-def reference_files(cfg: TrainConfig, params: dict[str, Any], root: Path = Path(".")) -> list[Path]:
-    """``<reference_dir>/<subject>.parquet`` for the ``training_subjects``."""
-    return [root / cfg.reference_dir / f"{s}.parquet" for s in training_subjects(cfg, params, root)]
 
 
 def _references_id(refs: list[Reference]) -> list[str]:
@@ -286,8 +247,6 @@ class Live:
     def __init__(self, directory: Path | None, history: list[dict[str, float]]):
         self.live = None
         if directory is not None:
-            from dvclive import Live as DvcLive
-
             self.live = DvcLive(dir=str(directory), save_dvc_exp=False, dvcyaml=None, resume=False)
         self.history = list(history)
         for row in self.history:
@@ -356,8 +315,6 @@ def train_members(
     the files named by ``reference_files``. ``stop_after`` (environment steps per member) ends the
     run early, as a kill would (used by tests and benchmarks).
     """
-    from tqdm import tqdm
-
     if references is None:
         references = load_references(reference_files(train_config(params, source), params))
     setup = build(members, params, references, source)

@@ -22,9 +22,13 @@ import json
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
-import numpy as np
+import matplotlib
 
-from pipeline.tremor.wrist import SCHEMA as WRIST_SCHEMA
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from pipeline.tremor.wrist import SCHEMA as WRIST_SCHEMA  # noqa: E402
 
 
 def _fmt(v: float | None, digits: int = 2) -> str:
@@ -93,11 +97,6 @@ def wrist_table(doc: dict) -> list[str]:
 
 def _plot(path: Path, draw) -> Path:
     """Run ``draw(ax)`` on a new 7 × 3.6 in figure and save it as a PNG at ``path``."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     fig, ax = plt.subplots(figsize=(7.0, 3.6))
     draw(ax)
     fig.tight_layout()

@@ -152,6 +152,8 @@ def studied(tmp_path_factory) -> tuple[Path, dict]:
     return root, params
 
 
+@pytest.mark.slow
+@pytest.mark.training
 def test_study_writes_every_case_and_seed_of_each_mode(studied):
     root, params = studied
     seeds = params["train"]["seeds"]
@@ -174,6 +176,7 @@ def test_study_writes_every_case_and_seed_of_each_mode(studied):
     assert not any((root / "checkpoints").rglob("state.pt"))  # removed once the models are written
 
 
+@pytest.mark.training
 def test_baselines_are_paired_across_modes_and_the_trained_controllers_differ(studied):
     root, _ = studied
     for case in CASES:
@@ -183,6 +186,7 @@ def test_baselines_are_paired_across_modes_and_the_trained_controllers_differ(st
         assert paper["td7"]["red"] != sensor["td7"]["red"]
 
 
+@pytest.mark.training
 def test_study_report_has_a_row_per_case_and_controller_and_its_figures(studied, tmp_path):
     root, params = studied
     variants = study_variants(root, ["paper", "sensor"], CASES)
@@ -201,6 +205,7 @@ def test_study_report_has_a_row_per_case_and_controller_and_its_figures(studied,
         assert f"| SAA-EFE | {obs} | " in text.split("### Beyond the test ranges")[1]
 
 
+@pytest.mark.training
 def test_a_missing_case_is_a_clear_error(studied, tmp_path):
     root, _ = studied
     with pytest.raises(DataError, match="SFE-EFE"):
@@ -209,6 +214,7 @@ def test_a_missing_case_is_a_clear_error(studied, tmp_path):
         sweep_variants(tmp_path)
 
 
+@pytest.mark.training
 def test_sweep_job_directories_group_by_observation_mode(studied, tmp_path):
     """A sweep's jobs (one case and mode each) read back as the DVC study's variants."""
     import shutil

@@ -9,8 +9,8 @@ import yaml
 from pipeline.config import CONF_DIR, compose, typed
 from pipeline.errors import ConfigError, DataError
 from pipeline.sim.references import ANGLE_COLUMNS, KEY_COLUMNS, make_reference_parquet
-from pipeline.train.config import TrainConfig
-from pipeline.train.run import reference_files, train_config, training_subjects
+from pipeline.train.config import TrainConfig, reference_files, training_subjects
+from pipeline.train.run import train_config
 
 
 def test_default_yaml_equals_dataclass_defaults():
