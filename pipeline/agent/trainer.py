@@ -291,8 +291,8 @@ class Trainer:
         for m in members:
             if m.obs is None:
                 m.reset()
-        teacher = None
-        if self.teachers is not None:
+        teacher = None  # the teacher's actions: demonstrations in the warm-up, labels with the cloning term
+        if self.teachers is not None and (self.env_steps < cfg.start_steps or cfg.bc_weight > 0):
             teacher = np.stack([np.asarray(t.act(m.obs, m.env.unwrapped), dtype=np.float64)
                                 for t, m in zip(self.teachers, members)])
         if self.env_steps < cfg.start_steps and teacher is not None:  # demonstrations
