@@ -75,6 +75,9 @@ class RandomisationConfig:
     beyond: RandomisationRanges = field(default_factory=_beyond_ranges)
 
 
+#: Draws of an episode's anatomy before its range is judged unable to give a positive definite one.
+MAX_ANATOMY_DRAWS = 1000
+
 #: The randomisation range sets, narrowest first (``RandomisationConfig``'s fields).
 RANGE_SETS = ("train", "test", "beyond")
 
@@ -133,12 +136,15 @@ def sample_episode_params(
 
     Element-wise factors can make a coupled matrix indefinite (the inertia's SAA-SEIR block first:
     none in 50,000 draws of the training ranges, 0.2 % of the test ranges', 2 % at ±15 %): such an
-    anatomy is no arm, and its free motion diverges, so it is drawn again."""
-    while True:
+    anatomy is no arm, and its free motion diverges, so it is drawn again (up to ``MAX_ANATOMY_DRAWS``)."""
+    for _ in range(MAX_ANATOMY_DRAWS):
         scale = symmetric_scale(rng, ranges.anatomy_scale, 3)
         inertia, damping, stiffness = (m * s for m, s in zip(nominal, scale))
         if all(np.linalg.eigvalsh(m).min() > 0 for m in (inertia, damping, stiffness)):
             break
+    else:
+        raise ValueError(f"randomisation range 'anatomy_scale' {ranges.anatomy_scale} gave no positive definite "
+                         f"anatomy in {MAX_ANATOMY_DRAWS} draws")
     precision = rng.uniform(*ranges.precision, size=n_cables)
     shifts = rng.uniform(*ranges.shift, size=(n_cables, 3)) * rng.choice([-1.0, 1.0], size=(n_cables, 3))
     tremor = TremorParams(

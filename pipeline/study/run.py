@@ -89,19 +89,17 @@ def train_and_evaluate(params: dict[str, Any], cases: list[str], root: Path, gro
     write_models(outcome, params, root / "models" / group)
     shutil.rmtree(checkpoint_dir, ignore_errors=True)
     t1 = time.perf_counter()
+    # (params, output group, DVC metrics and plots): the test ranges; beyond them, the same models on
+    # wider ranges, the evaluation directory only
+    evaluations = [(params, group, True)] + ([(beyond_params(params), f"{group}/{BEYOND_DIR}", False)] if beyond else [])
     for case in cases:
-        ev = evaluate_case(case, params, root=root, models_dir=root / "models" / group, references=references,
-                           source=source)
-        # one batch trains all of a worker's cases: its speed is in study.json, not per case
-        ev.training_steps_per_s = None
-        write_outputs(ev, root, group, metrics_group)
-        log.info("%s %s: td7 %s", group, case, ev.compact_metrics().get("td7"))
-        if beyond:  # the same models on wider ranges: the evaluation directory only, no DVC metrics
-            ev = evaluate_case(case, beyond_params(params), root=root, models_dir=root / "models" / group,
+        for case_params, out_group, dvc_views in evaluations:
+            ev = evaluate_case(case, case_params, root=root, models_dir=root / "models" / group,
                                references=references, source=source)
+            # one batch trains all of a worker's cases: its speed is in study.json, not per case
             ev.training_steps_per_s = None
-            write_outputs(ev, root, f"{group}/{BEYOND_DIR}", dvc_views=False)
-            log.info("%s %s beyond the test ranges: td7 %s", group, case, ev.compact_metrics().get("td7"))
+            write_outputs(ev, root, out_group, metrics_group, dvc_views=dvc_views)
+            log.info("%s %s: td7 %s", out_group, case, ev.compact_metrics().get("td7"))
     t2 = time.perf_counter()
     return {"cases": cases, "members": len(members), "train_s": round(t1 - t0, 1), "evaluate_s": round(t2 - t1, 1),
             "env_steps_per_member": outcome.env_steps, "updates_per_member": max(outcome.training_steps),

@@ -51,6 +51,9 @@ def test_every_drawn_anatomy_is_positive_definite_even_far_beyond_the_ranges():
     for _ in range(400):
         d = sample_episode_params(rng, wide, 7)
         assert all(np.linalg.eigvalsh(m).min() > 0 for m in (d.inertia, d.damping, d.stiffness))
+    hopeless = dataclasses.replace(RandomisationRanges(), anatomy_scale=[0.0, 0.0])  # no arm: an error, not a hang
+    with pytest.raises(ValueError, match="anatomy_scale.*positive definite"):
+        sample_episode_params(rng, hopeless, 7)
 
 
 @pytest.mark.parametrize("which", ["train", "test", "beyond"])
