@@ -59,6 +59,14 @@ def atomic_dir(path: str | Path) -> Iterator[Path]:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
+def fix_file_modes(directory: str | Path) -> None:
+    """The files directly in ``directory`` 0644 whatever the umask: generated data that git tracks
+    (``atomic_dir`` sets the directory's own mode from the umask)."""
+    for path in Path(directory).iterdir():
+        if path.is_file():
+            path.chmod(0o644)
+
+
 def write_parquet(df: pd.DataFrame, path: str | Path, metadata: dict[str, Any] | None = None) -> None:
     """Write ``df`` to parquet atomically; ``metadata`` is stored as JSON under the key ``tremor_exo``."""
     table = pa.Table.from_pandas(df, preserve_index=False)

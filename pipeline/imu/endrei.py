@@ -39,7 +39,7 @@ from scipy.spatial.transform import Rotation
 from pipeline import arm
 from pipeline.errors import DataError
 from pipeline.imu.formats import TRUTH_COLUMNS, Body, SensorSpec, SubjectSpec, Units, write_subject
-from pipeline.io import atomic_dir
+from pipeline.io import atomic_dir, fix_file_modes
 
 SAMPLE_RATE_HZ = 40.0
 N_COLUMNS = 17
@@ -173,9 +173,7 @@ def import_endrei(src: str | Path, out: str | Path) -> SubjectSpec:
             data, truth = recording_tables(read_source(sources[k]))
             data.to_csv(tmp / f"{name}.csv", index=False, float_format="%.6g")
             truth.to_csv(tmp / f"{name}.truth.csv", index=False, float_format="%.4f")
-        for path in tmp.iterdir():
-            path.chmod(0o644)
-        tmp.chmod(0o755)
+        fix_file_modes(tmp)
     return spec
 
 

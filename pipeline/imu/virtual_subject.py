@@ -56,7 +56,7 @@ from pipeline.imu.formats import (
     Units,
     write_subject,
 )
-from pipeline.io import atomic_dir
+from pipeline.io import atomic_dir, fix_file_modes
 
 GRAVITY = 9.81  # m/s^2, the generator's local gravity
 
@@ -564,9 +564,7 @@ def generate_subject(
                     envelopes.append(rec.tremor_envelope[rec.tremor_on])
         if cfg.tremor is not None:
             (tmp / TREMOR_TRUTH_FILE).write_text(tremor_truth_yaml(cfg.tremor, np.concatenate(envelopes), seed))
-        for path in tmp.iterdir():
-            path.chmod(0o644)
-        tmp.chmod(0o755)
+        fix_file_modes(tmp)
     return dataclasses.replace(spec, directory=out_dir)
 
 

@@ -55,7 +55,7 @@ from pipeline.imu.virtual_subject import (
     tremor_angles_deg,
     write_recording_csv,
 )
-from pipeline.io import atomic_dir
+from pipeline.io import atomic_dir, fix_file_modes
 
 WINDOW_S = 4.0  # the truth's window, s (segments are whole windows)
 TRUTH_FILE = "tremor.truth.yaml"
@@ -282,9 +282,7 @@ def generate_wrist_subject(out_dir: str | Path, seed: int, cfg: WristGeneratorCo
                 cols.update({f"{WRIST_SENSOR.id}_{quantity}_{a}": v[:, i] for i, a in enumerate("xyz")})
             write_recording_csv(pd.DataFrame(cols), tmp / f"{tk.name}.csv")
         (tmp / TRUTH_FILE).write_text(yaml.safe_dump(tremor_truth(cfg, takes, seed), sort_keys=False, default_flow_style=None, width=100))
-        for path in tmp.iterdir():
-            path.chmod(0o644)
-        tmp.chmod(0o755)
+        fix_file_modes(tmp)
     return spec
 
 
