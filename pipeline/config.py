@@ -1,5 +1,11 @@
 """Configuration: ``conf/`` (Hydra) composes into ``params.yaml``; stages read typed sections of it.
 
+The values live in ``conf/`` alone. The configuration dataclasses (``TD7Config``, ``EnvConfig``, ...)
+hold types, units and validation, no defaults: ``typed`` builds one from a complete section and
+names any key that is missing, unknown or of the wrong type. ``from_conf(cls, "sim.env")`` is that
+section as ``conf/`` ships it (with Hydra overrides, e.g. ``["experiment=paper"]``), for code and
+tests that want the defaults.
+
 DVC recomposes ``params.yaml`` from ``conf/`` on ``dvc exp run -S key=value``; ``dvc repro`` reads
 the committed ``params.yaml`` as it is. ``python -m pipeline.config`` rewrites it from ``conf/`` (and
 ``--check`` fails if it is stale).
@@ -8,14 +14,17 @@ the committed ``params.yaml`` as it is. ``python -m pipeline.config`` rewrites i
 from __future__ import annotations
 
 import argparse
+import copy
 import dataclasses
+import functools
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, TypeVar
 
 import yaml
 from omegaconf import OmegaConf
-from omegaconf.errors import OmegaConfBaseException
+from omegaconf.errors import MissingMandatoryValue, OmegaConfBaseException
 
 from pipeline.errors import ConfigError
 from pipeline.io import write_text
@@ -36,6 +45,22 @@ def compose(overrides: list[str] | None = None, conf_dir: Path = CONF_DIR) -> di
     with initialize_config_dir(config_dir=str(conf_dir), version_base=None):
         cfg = hydra_compose(config_name="config", overrides=list(overrides or []))
     return OmegaConf.to_container(cfg, resolve=True)  # type: ignore[return-value]
+
+
+@functools.lru_cache(maxsize=16)
+def _composed(overrides: tuple[str, ...], conf_dir: Path) -> dict[str, Any]:
+    return compose(list(overrides), conf_dir)
+
+
+def shipped(dotted: str = "", overrides: Sequence[str] = (), conf_dir: Path = CONF_DIR) -> Any:
+    """Section ``dotted`` (all of it for ``""``) of ``conf/`` composed with ``overrides``, a fresh copy."""
+    params = _composed(tuple(overrides), Path(conf_dir))
+    return copy.deepcopy(section(params, dotted, conf_dir) if dotted else params)
+
+
+def from_conf(cls: type[T], dotted: str, overrides: Sequence[str] = (), conf_dir: Path = CONF_DIR) -> T:
+    """Typed section ``dotted`` as ``conf/`` ships it (with Hydra ``overrides``): the defaults."""
+    return typed(cls, shipped(dotted, overrides, conf_dir), conf_dir, dotted)
 
 
 def load_params(path: str | Path = PARAMS_FILE) -> dict[str, Any]:
@@ -61,14 +86,18 @@ def section(params: dict[str, Any], dotted: str, source: str | Path = PARAMS_FIL
 
 
 def typed(cls: type[T], values: dict[str, Any] | None, source: str | Path = PARAMS_FILE, where: str = "") -> T:
-    """Build dataclass ``cls`` from ``values``; unknown keys and wrong types raise ConfigError.
+    """Build dataclass ``cls`` from ``values``; missing and unknown keys and wrong types raise ConfigError.
 
-    Nested dataclass fields are filled recursively; missing keys keep their defaults.
+    Nested dataclass fields are filled recursively. A field with a default (none of the sections
+    of ``conf/`` has one) may be left out.
     """
     try:
         schema = OmegaConf.structured(cls)
         merged = OmegaConf.merge(schema, values or {})
         obj = OmegaConf.to_object(merged)
+    except MissingMandatoryValue as exc:
+        key = ".".join(k for k in (where, str(exc.full_key or "")) if k)
+        raise ConfigError(source, f"missing configuration key '{key}'") from None
     except OmegaConfBaseException as exc:
         key = f"{where}.{exc.full_key}" if where and getattr(exc, "full_key", None) else (where or "")
         msg = str(exc).splitlines()[0]

@@ -1,4 +1,4 @@
-"""params.yaml is the composition of conf/; typed sections reject unknown keys."""
+"""params.yaml is the composition of conf/; typed sections reject missing and unknown keys; from_conf gives the shipped values."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import dataclasses
 import pytest
 from hydra.errors import ConfigCompositionException
 
-from pipeline.config import PARAMS_FILE, compose, load_params, typed
+from pipeline.config import PARAMS_FILE, compose, from_conf, load_params, shipped, typed
 from pipeline.errors import ConfigError
 
 
@@ -27,13 +27,13 @@ def test_experiment_paper_composes_all_fifteen_cases():
 
 @dataclasses.dataclass
 class _Inner:
-    rate_hz: float = 40.0
+    rate_hz: float
 
 
 @dataclasses.dataclass
 class _Outer:
-    name: str = "x"
-    inner: _Inner = dataclasses.field(default_factory=_Inner)
+    name: str
+    inner: _Inner
 
 
 def test_typed_rejects_unknown_key_and_names_it():
@@ -46,9 +46,32 @@ def test_typed_rejects_wrong_type():
         typed(_Outer, {"inner": {"rate_hz": "fast"}}, "params.yaml", "demo")
 
 
-def test_typed_fills_defaults_and_nested_values():
-    cfg = typed(_Outer, {"inner": {"rate_hz": 100}})
+def test_typed_builds_nested_values():
+    cfg = typed(_Outer, {"name": "x", "inner": {"rate_hz": 100}})
     assert cfg == _Outer(name="x", inner=_Inner(rate_hz=100.0))
+
+
+@pytest.mark.parametrize("values, missing", [({"name": "x", "inner": {}}, "demo.inner.rate_hz"),
+                                             ({"inner": {"rate_hz": 1.0}}, "demo.name")])
+def test_typed_names_a_missing_key(values, missing):
+    with pytest.raises(ConfigError, match=f"missing configuration key '{missing}'"):
+        typed(_Outer, values, "params.yaml", "demo")
+
+
+def test_from_conf_is_the_shipped_section_with_overrides():
+    assert shipped("agent") == compose()["agent"]
+    assert shipped("agent", ["agent=td7_paper"])["noise_type"] == "pink"
+
+    @dataclasses.dataclass
+    class Fusion:
+        use_magnetometer: bool
+        correction_rate: float
+
+    with pytest.raises(ConfigError, match="gyro_noise"):  # conf/ has keys the class lacks
+        from_conf(Fusion, "fusion")
+    a = shipped("agent")
+    a["lr"] = -1.0
+    assert shipped("agent")["lr"] > 0, "a caller's edit must not reach the next caller"
 
 
 def test_dvc_hydra_composition_matches_params_yaml(tmp_path):
