@@ -56,6 +56,7 @@ sim:
       attachment_body: forearm_cuff
       attachment: [0.0902, -0.475, 0.5999]
       f_max: 20.0
+      via: []
     - name: elbow_back
       anchor_body: upper_arm
       anchor: [-0.065, -0.475, 1.05]
@@ -73,30 +74,35 @@ sim:
       attachment_body: upper_arm
       attachment: [0.085, -0.475, 1.1]
       f_max: 40.0
+      via: []
     - name: shoulder_back_upper
       anchor_body: torso
       anchor: [-0.15, -0.275, 1.2]
       attachment_body: upper_arm
       attachment: [-0.065, -0.475, 1.1]
       f_max: 40.0
+      via: []
     - name: shoulder_front_lower
       anchor_body: torso
       anchor: [0.15, -0.275, 1.0]
       attachment_body: upper_arm
       attachment: [0.085, -0.475, 1.0]
       f_max: 40.0
+      via: []
     - name: shoulder_lateral
       anchor_body: torso
       anchor: [0.01, -0.7, 1.38]
       attachment_body: upper_arm
       attachment: [0.01, -0.55, 1.05]
       f_max: 40.0
+      via: []
     - name: shoulder_back_lower
       anchor_body: torso
       anchor: [-0.15, -0.275, 1.0]
       attachment_body: upper_arm
       attachment: [-0.065, -0.475, 1.0]
       f_max: 40.0
+      via: []
   env:
     tremor_axes: EFE
     assignment: random

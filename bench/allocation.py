@@ -25,12 +25,11 @@ import numpy as np  # noqa: E402
 
 from bench.env import _references  # noqa: E402
 from pipeline.config import compose, load_params  # noqa: E402
-from pipeline.evaluate.config import EvaluateConfig  # noqa: E402
+from pipeline.evaluate.config import EvaluateConfig, evaluation_params  # noqa: E402
 from pipeline.evaluate.episode import episode_metrics  # noqa: E402
 from pipeline.evaluate.rollout import make_env, run_round  # noqa: E402
 from pipeline.evaluate.run import sim_for  # noqa: E402
 from pipeline.sim.baselines import make_controller  # noqa: E402
-from pipeline.sim.env_config import sim_parts  # noqa: E402
 from pipeline.study.config import all_cases  # noqa: E402
 
 BALANCES = (0.0, 0.5, 1.0)
@@ -62,7 +61,8 @@ def main() -> None:
     args = parser.parse_args()
     refs, source = _references()
     params = compose(args.overrides) if args.overrides else load_params()
-    sim, cfg = sim_parts(params["sim"]), EvaluateConfig()
+    parsed = evaluation_params(params)
+    sim, cfg = parsed.sim, parsed.evaluate
     print(f"references: {len(refs)} recordings from {source}; test ranges, {args.seeds} x {len(refs)} episodes per case")
     print("median power removed (%): mean over the axes (per axis) / voluntary deviation (deg), at axis balance g")
     for case in args.cases:

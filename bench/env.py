@@ -35,8 +35,7 @@ from pipeline.config import CONF_DIR, load_params  # noqa: E402
 from pipeline.sim.baselines import make_controller  # noqa: E402
 from pipeline.sim.references import load_references, make_reference_parquet  # noqa: E402
 from pipeline.sim.vector_env import make_vector_env  # noqa: E402
-from pipeline.train.config import reference_files  # noqa: E402
-from pipeline.train.run import train_config  # noqa: E402
+from pipeline.train.config import reference_files, training_params  # noqa: E402
 
 AXES = ("SFE", "SAA", "SEIR", "EFE")
 BAND_HZ = (3.0, 13.0)
@@ -46,7 +45,7 @@ def _references(params: dict | None = None):
     """The reference recordings: with ``params``, those of ``train.subjects`` (the evaluation's
     episodes) where they exist; else every one of ``processed/reference``; else the synthetic fixture."""
     processed = Path("processed/reference")
-    files = reference_files(train_config(params), params) if params else []
+    files = reference_files(training_params(params)) if params else []
     if files and all(f.exists() for f in files):
         return load_references(files), ", ".join(map(str, files))
     if sorted(processed.glob("*.parquet")):

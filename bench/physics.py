@@ -15,10 +15,10 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from pipeline.body import D_NOMINAL, I_NOMINAL, K_NOMINAL  # noqa: E402
 from pipeline.sim.anatomy import JointDynamics, sample_anatomy  # noqa: E402
+from pipeline.sim.env_config import sim_parts  # noqa: E402
 from pipeline.sim.exo import CableExo, torques  # noqa: E402
-from pipeline.sim.randomisation import RandomisationRanges, sample_episode_params  # noqa: E402
+from pipeline.sim.randomisation import sample_episode_params  # noqa: E402
 from pipeline.sim.tremor import TremorGenerator, axis_mask  # noqa: E402
 
 
@@ -33,8 +33,10 @@ def main() -> None:
     args = parser.parse_args()
     n = args.n
     rng = np.random.default_rng(0)
-    exo = CableExo()
-    dyn = JointDynamics(0.025, I_NOMINAL, D_NOMINAL, K_NOMINAL, n=n)
+    physics = sim_parts(None).physics  # the shipped configuration (conf/)
+    nominal = physics.anatomy.matrices()
+    exo = CableExo(physics.exo, physics.body.hand_length)
+    dyn = JointDynamics(physics.dt, *nominal, n=n)
     q = rng.uniform(-1.0, 1.0, size=(n, 7))
     shifts = rng.uniform(-0.02, 0.02, size=(n, exo.n_cables, 3))
     x, tau = np.zeros((n, 14)), rng.normal(size=(n, 7))
@@ -57,16 +59,17 @@ def main() -> None:
     print(f"  joint_positions               {t_joints:8.1f}")
     print(f"  evaluate (M, p1, p2, joints)  {t_all:8.1f}  (one FK for all three)")
 
-    I, D, K = sample_anatomy(rng, (0.9, 1.1), n)
+    I, D, K = sample_anatomy(rng, (0.9, 1.1), n, nominal)
     t_set = _us(lambda: dyn.set(np.arange(n), I, D, K), 3) / n
-    gen, ranges = TremorGenerator(), RandomisationRanges()
+    gen, ranges = TremorGenerator(physics.tremor), physics.randomisation.train
     mask = axis_mask("EFE")
-    t_episode = _us(lambda: gen.episode(rng, 350, 0.025, mask, sample_episode_params(rng, ranges, 7).tremor), 50)
+    t_episode = _us(lambda: gen.episode(rng, 350, physics.dt, mask,
+                                        sample_episode_params(rng, ranges, exo.n_cables, nominal).tremor), 50)
     print(f"  reset, per env: ZOH re-discretisation (expm) {t_set:8.1f}, params + 350-step tremor {t_episode:8.1f}")
 
     from pipeline.sim.bullet import ArmScene
 
-    with ArmScene(exo) as scene:
+    with ArmScene(exo, physics.body) as scene:
         scene.render(q[0], forces[0])
         t0 = time.perf_counter()
         for _ in range(10):

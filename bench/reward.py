@@ -37,12 +37,11 @@ import numpy as np  # noqa: E402
 
 from bench.env import _references  # noqa: E402
 from pipeline.config import compose, load_params  # noqa: E402
-from pipeline.evaluate.config import EvaluateConfig  # noqa: E402
+from pipeline.evaluate.config import EvaluateConfig, evaluation_params  # noqa: E402
 from pipeline.evaluate.episode import episode_metrics  # noqa: E402
 from pipeline.evaluate.rollout import make_env, run_round  # noqa: E402
 from pipeline.evaluate.run import sim_for  # noqa: E402
 from pipeline.sim.baselines import make_controller  # noqa: E402
-from pipeline.sim.env_config import sim_parts  # noqa: E402
 from pipeline.study.config import all_cases  # noqa: E402
 
 #: (label, baseline, its keyword arguments, force scale s or None): the audited controllers.
@@ -129,7 +128,8 @@ def main() -> None:
     args = parser.parse_args()
     params = compose(args.overrides) if args.overrides else load_params()
     refs, source = _references(params)
-    sim, cfg = sim_parts(params["sim"]), EvaluateConfig()  # parsed once; sim_for gives each controller its env
+    parsed = evaluation_params(params)
+    sim, cfg = parsed.sim, parsed.evaluate  # parsed once; sim_for gives each controller its env
     reward = params["sim"]["env"]["reward"]
     form = reward["form"]
     cases = args.cases or all_cases()

@@ -32,13 +32,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from pipeline.agent import TD7Config
-from pipeline.config import PARAMS_FILE, load_params, section, typed
+from pipeline.config import PARAMS_FILE, load_params
 from pipeline.sim.baselines import make_controller
 from pipeline.sim.references import load_references, make_reference_parquet, movement_groups
 from pipeline.sim.vector_env import make_vector_env
 from pipeline.train.assess import ScriptedPolicy, assess, summary
-from pipeline.train.config import TrainConfig, case_axes, reference_files
+from pipeline.train.config import case_axes, reference_files, training_params
 from pipeline.train.episodes import EpisodeStats
 from pipeline.train.export import CONTROLLER_FILE, write_model_dir
 from pipeline.train.run import case_members, train, train_members
@@ -46,8 +45,7 @@ from tests.agent.reference_td7 import ReferenceTD7
 
 
 def references(params: dict, tmp: Path) -> tuple[list, str]:
-    cfg = typed(TrainConfig, section(params, "train"))
-    files = reference_files(cfg, params)
+    files = reference_files(training_params(params))
     if all(f.exists() for f in files):
         return load_references(files), ", ".join(map(str, files))
     return load_references(make_reference_parquet(tmp)), "synthetic fixture (processed/reference absent)"
@@ -76,9 +74,9 @@ def reference_seconds(case: str, params: dict, refs: list, steps: int, seed: int
     reference's checkpoint logic with the transitions collected since its previous call (so that
     it runs the stage's number of updates).
     """
-    cfg = typed(TrainConfig, section(params, "train"))
-    agent_cfg = typed(TD7Config, section(params, "agent"))
-    env = make_vector_env(refs, params.get("sim", {}), cfg.num_envs, ranges=cfg.ranges, seed=seed, case=case,
+    p = training_params(params)
+    cfg, agent_cfg = p.train, p.agent
+    env = make_vector_env(refs, p.sim, cfg.num_envs, ranges=cfg.ranges, seed=seed, case=case,
                           assignment="random")
     env = EpisodeStats(env, case_axes(case), rate_hz=1.0 / env.unwrapped.dt)
     n, space = env.num_envs, env.single_action_space
@@ -122,13 +120,12 @@ def reference_seconds(case: str, params: dict, refs: list, steps: int, seed: int
 
 def stage_seconds(case: str, params: dict, refs: list, steps: int, seeds: list[int]) -> tuple[float, float]:
     """Wall and CPU time of ``steps`` environment steps per seed of the stage's training (train_members), s."""
-    out = train_members(case_members(case, seeds), params, refs, progress=False, stop_after=steps)
+    out = train_members(case_members(case, seeds), training_params(params), refs, progress=False, stop_after=steps)
     return out.wall_s, out.cpu_s
 
 
 def compare(args: argparse.Namespace, params: dict, refs: list) -> None:
-    budget = int(params["train"].get("steps", TrainConfig.steps))
-    start = int(params["agent"].get("start_steps", TD7Config.start_steps))
+    budget, start = int(params["train"]["steps"]), int(params["agent"]["start_steps"])
     scale = (budget - start) / max(args.steps - start, 1)  # the random warm-up costs little: scale the rest
     print(f"{args.steps} environment steps per agent ({start} random first); default budget {budget} steps per "
           f"agent; median of {args.repeat} interleaved round(s)")
@@ -179,7 +176,7 @@ def main() -> None:
         for part in parents:
             node = node.setdefault(part, {})
         node[leaf] = yaml.safe_load(value)
-    budget = int(params["train"].get("steps", TrainConfig.steps))
+    budget = int(params["train"]["steps"])
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         refs, source = references(params, tmp)
@@ -187,7 +184,7 @@ def main() -> None:
         if args.compare:
             compare(args, params, refs)
             return
-        out = train(args.case, params, refs, live_dir=None, progress=True, stop_after=args.steps)
+        out = train(args.case, training_params(params), refs, live_dir=None, progress=True, stop_after=args.steps)
         k = len(out.setup.members)
         rate = k * out.env_steps / out.wall_s
         print(f"training: {k} seed(s) × {out.env_steps} environment steps, {out.training_steps} gradient updates in "

@@ -32,6 +32,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from pipeline.config import CONF_DIR
+from pipeline.evaluate.config import evaluation_params
 from pipeline.evaluate.run import evaluate_case, jsonable, write_outputs
 from pipeline.io import write_json, write_text
 from pipeline.train.case import train_case
@@ -62,21 +63,21 @@ def run_job(params: dict[str, Any], out: Path, progress: bool = False) -> dict[s
     out.mkdir(parents=True, exist_ok=True)
     params_file = out / "params.yaml"
     write_text(yaml.safe_dump(params, sort_keys=False, default_flow_style=None, width=100), params_file)
+    p = evaluation_params(params, params_file)  # typed once, for every case
     cases: dict[str, Any] = {}
     for case in params["cases"]:
-        log.info("%s: training (seeds %s) into %s", case, params["train"].get("seeds"), out)
+        log.info("%s: training (seeds %s) into %s", case, p.train.seeds, out)
         # the training stage's own call (same resolved config.yaml as `dvc repro`), with this job's directories
-        train_case(case, params, out / "models", out / "checkpoints", out / "dvclive",
-                   source=params_file, progress=progress)
+        train_case(case, p, out / "models", out / "checkpoints", out / "dvclive", progress=progress)
         log.info("%s: evaluating", case)
-        ev = evaluate_case(case, params, root=out, models_dir=out / "models", source=params_file, progress=progress)
+        ev = evaluate_case(case, p, root=out, models_dir=out / "models", progress=progress)
         write_outputs(ev, out)
         metrics = jsonable(ev.metrics_json())
         cases[case] = {"score": case_score(metrics), "headline": metrics["headline"],
                        "summary": str(Path("evaluation") / case / "summary.json")}
         log.info("%s: score %s (td7 IQM of the tremor-band power reduction, %%, mean over axes)", case, cases[case]["score"])
     scores = [c["score"] for c in cases.values() if c["score"] is not None]
-    result = {"seeds": params["train"].get("seeds"), "score": statistics.fmean(scores) if scores else None, "cases": cases}
+    result = {"seeds": list(p.train.seeds), "score": statistics.fmean(scores) if scores else None, "cases": cases}
     write_json(result, out / RESULT_FILE)
     return result
 

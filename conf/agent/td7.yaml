@@ -1,4 +1,4 @@
-# TD7 (Fujimoto et al. 2023) — original defaults; pipeline/agent/config.py:TD7Config mirrors them.
+# TD7 (Fujimoto et al. 2023) as published: the values of TD7Config (pipeline/agent/config.py: types and checks).
 # Endrei et al.'s changes are the switches below; conf/agent/td7_paper.yaml sets them (agent=td7_paper).
 # Actions in [-1, 1]; noise in action units.
 zs_dim: 256

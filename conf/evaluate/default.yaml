@@ -1,4 +1,4 @@
-# Evaluation (pipeline/evaluate/config.py: EvaluateConfig; defaults equal these values).
+# Evaluation (pipeline/evaluate/config.py: EvaluateConfig: types and checks; the values are here).
 # Every controller runs the same seeds (seed + episode), so it meets the same tremor, anatomy and
 # actuator realisations: comparisons are paired. Ranges "test" = docs/model.md §4's out-of-distribution column.
 episodes_per_recording: 2     # per reference recording; experiment=paper: 100

@@ -1,4 +1,4 @@
-# The tremor-case study (pipeline/study/config.py: StudyConfig; defaults equal this file).
+# The tremor-case study (pipeline/study/config.py: StudyConfig: types and checks; the values are here).
 # One stage `study@<mode>` per observation mode: every case × train.seeds trained in `workers`
 # processes, each one batched agent over its share of the cases, then evaluated against the
 # baselines on the paired test episodes. experiment=study runs it (docs/study.md).

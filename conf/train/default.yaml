@@ -1,4 +1,4 @@
-# Training budget and machinery (pipeline/train/config.py: TrainConfig; defaults equal this file).
+# Training budget and machinery (pipeline/train/config.py: TrainConfig: types and checks; the values are here).
 # Every seed trains its own agent on its own environment copies, all seeds of a case in one process
 # as one batched agent. Steps are per seed, environment steps summed over the vector environment's
 # copies. The default budget is sized with the small agent of conf/agent/td7_budget.yaml: ≈ 30k

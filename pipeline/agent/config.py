@@ -1,7 +1,8 @@
 """Typed configuration of the TD7 agent (``agent:`` in params.yaml, ``conf/agent/td7.yaml``).
 
-Defaults are the original TD7 (Fujimoto et al. 2023, "For SALE"); each of Endrei et al.'s changes
-is a switch, set together by ``conf/agent/td7_paper.yaml`` (``agent=td7_paper``):
+The values are in ``conf/agent/``: ``td7.yaml`` is the original TD7 (Fujimoto et al. 2023, "For
+SALE"), ``td7_budget.yaml`` the method's agent (the default), and each of Endrei et al.'s changes
+is a switch, set together by ``td7_paper.yaml`` (``agent=td7_paper``):
 
 ==========================  ==========  ======================================
 field                       original    paper
@@ -33,49 +34,49 @@ from pipeline.errors import ConfigError
 @dataclasses.dataclass
 class TD7Config:
     # --- network sizes (original: 256 everywhere) ---
-    zs_dim: int = 256  # state embedding zs (and state-action embedding zsa) width
-    encoder_hidden: int = 256
-    critic_hidden: int = 256
-    actor_hidden: int = 256
+    zs_dim: int  # state embedding zs (and state-action embedding zsa) width
+    encoder_hidden: int
+    critic_hidden: int
+    actor_hidden: int
 
     # --- optimisation ---
-    lr: float = 3e-4  # Adam, for encoder, critic and actor
-    weight_decay: float = 0.0  # Adam L2 weight decay (paper: 1e-7)
-    discount: float = 0.99
-    target_update_interval: int = 250  # hard copy of targets and fixed encoders every N updates
-    policy_update_interval: int = 2  # actor update every N critic updates
-    updates_per_transition: float = 1.0  # gradient updates per environment transition collected
+    lr: float  # Adam, for encoder, critic and actor
+    weight_decay: float  # Adam L2 weight decay (paper: 1e-7)
+    discount: float
+    target_update_interval: int  # hard copy of targets and fixed encoders every N updates
+    policy_update_interval: int  # actor update every N critic updates
+    updates_per_transition: float  # gradient updates per environment transition collected
 
     # --- LAP prioritised replay ---
-    lap_alpha: float = 0.4
-    lap_min_priority: float = 1.0  # also the Huber threshold of the LAP loss
-    buffer_size: int = 1_000_000  # capacity when per_group_replay is false
-    batch_size: int = 256  # batch when per_group_replay is false
-    per_group_replay: bool = False  # one sub-buffer per movement group (paper)
-    group_capacity: int = 250_000  # capacity of each sub-buffer
-    batch_per_group: int = 128  # samples drawn from each sub-buffer per update
+    lap_alpha: float
+    lap_min_priority: float  # also the Huber threshold of the LAP loss
+    buffer_size: int  # capacity when per_group_replay is false
+    batch_size: int  # batch when per_group_replay is false
+    per_group_replay: bool  # one sub-buffer per movement group (paper)
+    group_capacity: int  # capacity of each sub-buffer
+    batch_per_group: int  # samples drawn from each sub-buffer per update
 
     # --- exploration and target policy smoothing (action units, actions in [-1, 1]) ---
-    exploration_noise: float = 0.1  # std of the exploration noise
-    noise_type: str = "gaussian"  # gaussian | pink
-    pink_beta: float = 1.0  # spectral exponent of the coloured noise (1 = pink)
-    target_policy_noise: float = 0.2
-    target_noise_clip: float = 0.5
-    noise_decay: bool = False  # decay both noises linearly to 0 over the training budget
-    start_steps: int = 25_000  # uniform random actions (transitions) before training starts
+    exploration_noise: float  # std of the exploration noise
+    noise_type: str  # gaussian | pink
+    pink_beta: float  # spectral exponent of the coloured noise (1 = pink)
+    target_policy_noise: float
+    target_noise_clip: float
+    noise_decay: bool  # decay both noises linearly to 0 over the training budget
+    start_steps: int  # uniform random actions (transitions) before training starts
 
     # --- behaviour cloning of a teacher (TD3+BC's term, Fujimoto & Gu 2021; annealed) ---
-    bc_weight: float = 0.0  # λ: the actor loss adds λ·mean (π(s) − a_teacher(s))²; 0: no teacher's actions stored
-    bc_anneal_steps: int = 0  # transitions per member over which λ falls linearly to bc_floor·λ (0: constant)
-    bc_floor: float = 0.0  # the share of λ left after the anneal
-    demo_noise: float = 0.1  # std of the noise on a teacher's actions while it acts (the start_steps warm-up)
+    bc_weight: float  # λ: the actor loss adds λ·mean (π(s) − a_teacher(s))²; 0: no teacher's actions stored
+    bc_anneal_steps: int  # transitions per member over which λ falls linearly to bc_floor·λ (0: constant)
+    bc_floor: float  # the share of λ left after the anneal
+    demo_noise: float  # std of the noise on a teacher's actions while it acts (the start_steps warm-up)
 
     # --- policy checkpoints (TD7 §5) ---
-    use_checkpoints: bool = True
-    checkpoint_reset_weight: float = 0.9  # best min return × this when the assessment grows
-    steps_before_checkpointing: int = 750_000  # gradient updates with 1-episode assessments
-    max_eps_early: int = 1  # episodes per assessment before that
-    max_eps_late: int = 20  # episodes per assessment after that
+    use_checkpoints: bool
+    checkpoint_reset_weight: float  # best min return × this when the assessment grows
+    steps_before_checkpointing: int  # gradient updates with 1-episode assessments
+    max_eps_early: int  # episodes per assessment before that
+    max_eps_late: int  # episodes per assessment after that
 
     def __post_init__(self) -> None:
         problems = []

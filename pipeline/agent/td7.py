@@ -81,7 +81,7 @@ class TD7:
 
     Args:
         obs_dim, action_dim: sizes of one observation and one action.
-        cfg: hyper-parameters (TD7Config(); see conf/agent/td7.yaml).
+        cfg: hyper-parameters (``agent:``; conf/agent/td7.yaml is the original TD7's).
         seeds: one per member: network initialisation, replay sampling and target policy noise.
         n_groups: movement groups (replay sub-buffers) when ``cfg.per_group_replay``; else 1 is used.
         device: torch device of networks and replay ("cpu", "cuda").
@@ -97,13 +97,13 @@ class TD7:
         self,
         obs_dim: int,
         action_dim: int,
-        cfg: TD7Config | None = None,
+        cfg: TD7Config,
         seeds: Sequence[int] = (0,),
         n_groups: int = 1,
         device: str | torch.device = "cpu",
         total_env_steps: int | None = None,
     ):
-        self.cfg = cfg = cfg if cfg is not None else TD7Config()
+        self.cfg = cfg
         self.seeds = [int(s) for s in seeds]
         if not self.seeds:
             raise ValueError("TD7 needs at least one seed")

@@ -1,34 +1,41 @@
-"""Typed configuration of the evaluation (``evaluate:`` in params.yaml, ``conf/evaluate/default.yaml``)."""
+"""Typed configuration of the evaluation (``evaluate:`` in params.yaml, ``conf/evaluate/default.yaml``).
+
+``evaluation_params(params)`` types, once, every section an evaluation reads: the training run's
+(``pipeline.train.config.TrainingParams``: its seeds, references and simulation) and ``evaluate``.
+"""
 
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
+from typing import Any
 
+from pipeline.config import section, typed
 from pipeline.errors import ConfigError
 from pipeline.sim.randomisation import RANGE_SETS
+from pipeline.train.config import TrainingParams, training_params
 
 #: Controller names the evaluation knows: the trained policy and the baselines of pipeline.sim.baselines,
 #: and td7_generic: the policy trained on the generic tremor ranges beside a patient-trained one
 #: (train.generic_baseline; experiment=patient).
-DEFAULT_CONTROLLERS = ("td7", "none", "oracle", "classical")
-KNOWN_CONTROLLERS = (*DEFAULT_CONTROLLERS, "td7_generic", "predictive")  # predictive: paper observation only
+KNOWN_CONTROLLERS = ("td7", "none", "oracle", "classical", "td7_generic", "predictive")  # predictive: paper observation only
 
 
 @dataclasses.dataclass
 class EvaluateConfig:
-    episodes_per_recording: int = 2  # episodes per reference recording (paper: 100)
-    controllers: list[str] = dataclasses.field(default_factory=lambda: list(DEFAULT_CONTROLLERS))
-    seed: int = 10_000  # evaluation seeds: seed + episode; disjoint from training seeds
-    ranges: str = "test"  # randomisation ranges (docs/model.md §4.3): test (out of the training distribution) or beyond
-    tremor_band_hz: list[float] = dataclasses.field(default_factory=lambda: [3.0, 13.0])
-    voluntary_cutoff_hz: float = 2.0  # interference = RMS of the deviation below this frequency
-    welch_segment: int = 128  # samples per Welch segment (3.2 s at 40 Hz, 0.31 Hz resolution)
-    plot_episode: int = 0  # which episode's per-step series go to plots/<case>/
-    bootstrap_reps: int = 2000  # stratified-bootstrap replicates of each confidence interval (docs/metrics.md)
-    gif_frames: int = 80  # animation length in control steps (0: no GIF)
-    gif_width: int = 640  # px (pipeline.evaluate.animation's layout)
-    gif_height: int = 480
-    gif_fps: int = 20
+    episodes_per_recording: int  # episodes per reference recording (paper: 100)
+    controllers: list[str]
+    seed: int  # evaluation seeds: seed + episode; disjoint from training seeds
+    ranges: str  # randomisation ranges (docs/model.md §4.3): test (out of the training distribution) or beyond
+    tremor_band_hz: list[float]
+    voluntary_cutoff_hz: float  # interference = RMS of the deviation below this frequency
+    welch_segment: int  # samples per Welch segment (3.2 s at 40 Hz, 0.31 Hz resolution)
+    plot_episode: int  # which episode's per-step series go to plots/<case>/
+    bootstrap_reps: int  # stratified-bootstrap replicates of each confidence interval (docs/metrics.md)
+    gif_frames: int  # animation length in control steps (0: no GIF)
+    gif_width: int  # px (pipeline.evaluate.animation's layout)
+    gif_height: int
+    gif_fps: int
 
     def __post_init__(self) -> None:
         problems = []
@@ -53,3 +60,18 @@ class EvaluateConfig:
             problems.append("gif_* must be ≥ 0")
         if problems:
             raise ConfigError("evaluate config", "; ".join(problems))
+
+
+@dataclasses.dataclass
+class EvaluationParams(TrainingParams):
+    """The training run's sections and ``evaluate``, typed and checked (``evaluation_params``)."""
+
+    evaluate: EvaluateConfig
+
+
+def evaluation_params(params: dict[str, Any], source: str | Path = "params.yaml") -> EvaluationParams:
+    """``EvaluationParams`` from the whole params.yaml ``params``; ConfigError naming ``source``."""
+    cfg = typed(EvaluateConfig, section(params, "evaluate", source), source, "evaluate")
+    if cfg.plot_episode >= cfg.episodes_per_recording:
+        raise ConfigError(source, f"evaluate.plot_episode={cfg.plot_episode} must be < episodes_per_recording={cfg.episodes_per_recording}")
+    return EvaluationParams(**vars(training_params(params, source)), evaluate=cfg)

@@ -6,7 +6,7 @@ controller trained on the generic tremor ranges beside a patient-trained one
 (``models/<case>/generic/seed_<s>/``, ``train.generic_baseline``), evaluated the same way. The case
 ``auto`` (the patient's identified tremor axes, ``sim.tremor``) is resolved once to its axes
 (``Evaluation.axes``); outputs stay named by the case, and the summary names both. ``evaluate_case(case,
-params, ...)`` returns an ``Evaluation`` (per-episode metric rows, summary with the statistics
+p, ...)`` returns an ``Evaluation`` (per-episode metric rows, summary with the statistics
 across seeds × episodes, one episode's per-step series, optional animation frames);
 ``write_outputs`` writes it:
 
@@ -35,20 +35,18 @@ import pandas as pd
 from tqdm import tqdm
 
 from pipeline.arm import JOINTS
-from pipeline.config import section, typed
 from pipeline.errors import ConfigError, DataError
 from pipeline.evaluate import rollout
 from pipeline.evaluate.animation import episode_frames, write_gif
-from pipeline.evaluate.config import EvaluateConfig
+from pipeline.evaluate.config import EvaluateConfig, EvaluationParams
 from pipeline.evaluate.controllers import ModelError, TorchScriptController, model_path
 from pipeline.evaluate.episode import ACTUATORS, Episode, episode_metrics, seed_statistics, summarise
 from pipeline.io import atomic_dir, write_json
 from pipeline.sim.baselines import OBSERVATION_NEEDED, make_controller
-from pipeline.sim.env_config import sim_parts
+from pipeline.sim.env_config import SimParts
 from pipeline.sim.references import load_references
 from pipeline.sim.tremor import AUTO_CASE, axis_mask, load_patient_tremor, resolve_case
-from pipeline.train.config import TrainConfig
-from pipeline.train.config import reference_files as training_reference_files
+from pipeline.train.config import reference_files
 
 log = logging.getLogger(__name__)
 
@@ -105,14 +103,6 @@ def _round(x: float | None, digits: int) -> float | None:
     return None if x is None or not np.isfinite(x) else round(float(x), digits)
 
 
-def training_seeds(params: dict[str, Any], source: str | Path = "params.yaml") -> list[int]:
-    """``train.seeds``: the seeds whose trained controllers are evaluated."""
-    seeds = list(typed(TrainConfig, params.get("train") or {}, source, "train").seeds)
-    if not seeds or len(set(seeds)) != len(seeds):
-        raise ConfigError(source, f"train.seeds must be a non-empty list of distinct seeds, got {seeds}")
-    return seeds
-
-
 def training_speed(root: Path, case: str) -> float | None:
     """The training stage's last logged environment steps/s for ``case`` (``dvclive/<case>.json``,
     key ``train.steps_per_s``, the median over seeds); None if it is not there."""
@@ -124,20 +114,11 @@ def training_speed(root: Path, case: str) -> float | None:
     return float(value) if isinstance(value, (int, float)) else None
 
 
-def reference_files(params: dict[str, Any], root: Path, source: str | Path) -> list[Path]:
-    """The reference files the case was trained on: the training stage's own rule
-    (``<root>/<train.reference_dir>/<subject>.parquet`` for ``pipeline.train.config.training_subjects``)."""
-    cfg = typed(TrainConfig, params.get("train") or {}, source, "train")
-    return training_reference_files(cfg, params, root)
-
-
-def sim_for(controller: str, sim: Any) -> Any:
-    """The typed ``sim`` config (``pipeline.sim.env_config.SimParts``) for a controller's environment:
-    recording i in env i; the baselines command cable forces (``action: force``, no residual), the
-    classical controller reads only the sensor observation, the predictive one the paper's. Physics,
-    randomisation and seeds are unchanged, so the episodes stay paired. ``sim``: the params.yaml
-    section (parsed here) or SimParts (parsed once, reused: parsing costs ~1 s)."""
-    parts = sim_parts(sim)
+def sim_for(controller: str, parts: SimParts) -> SimParts:
+    """The ``sim`` configuration of a controller's environment: recording i in env i; the baselines
+    command cable forces (``action: force``, no residual), the classical controller reads only the
+    sensor observation, the predictive one the paper's. Physics, randomisation and seeds are
+    unchanged, so the episodes stay paired."""
     env = dataclasses.replace(parts.env, assignment="fixed")
     if controller not in TRAINED_CONTROLLERS:  # the baselines command cable forces, alone
         env = dataclasses.replace(env, action="force", residual="none")
@@ -208,29 +189,22 @@ def _check_paired(plotted: dict[str, Episode]) -> None:
 
 def evaluate_case(
     case: str,
-    params: dict[str, Any],
+    p: EvaluationParams,
     root: Path = Path("."),
     models_dir: Path | None = None,
     references: Sequence[Any] | None = None,
-    source: str | Path = "params.yaml",
     progress: bool = False,
 ) -> Evaluation:
     """Run every controller of ``evaluate.controllers`` on ``case`` (module docstring)."""
-    cfg = typed(EvaluateConfig, section(params, "evaluate", source), source, "evaluate")
-    if cfg.plot_episode >= cfg.episodes_per_recording:
-        raise ConfigError(source, f"evaluate.plot_episode={cfg.plot_episode} must be < episodes_per_recording={cfg.episodes_per_recording}")
-    try:
-        sim = sim_parts(params.get("sim", {}) or {})
-    except ValueError as exc:
-        raise ConfigError(source, f"sim: {exc}") from None
+    cfg, sim, source = p.evaluate, p.sim, p.source
     axes = resolved_axes(case, sim.physics.tremor, source, sim.env.tremor_axes)
     models_dir = root / "models" if models_dir is None else models_dir
-    seeds = training_seeds(params, source)
+    seeds = list(p.train.seeds)
     for name in cfg.controllers:
         if name in TRAINED_CONTROLLERS:
             for s in seeds:
                 model_path(models_dir, case, s, TRAINED_CONTROLLERS[name])  # fail before any rollout if a seed was not trained
-    refs = list(references) if references is not None else load_references(reference_files(params, root, source))
+    refs = list(references) if references is not None else load_references(reference_files(p, root))
     plot_ref = _plot_recording(refs, axes)
 
     runs = {name: (seeds if name in TRAINED_CONTROLLERS else [None]) for name in cfg.controllers}

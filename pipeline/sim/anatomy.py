@@ -21,7 +21,6 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import expm
 
-from pipeline.body import D_NOMINAL, I_NOMINAL, K_NOMINAL
 
 N_DOF = 7
 STATE_DIM = 2 * N_DOF
@@ -39,7 +38,7 @@ def sample_anatomy(
     rng: np.random.Generator,
     scale_range: tuple[float, float],
     n: int,
-    nominal: tuple[np.ndarray, np.ndarray, np.ndarray] = (I_NOMINAL, D_NOMINAL, K_NOMINAL),
+    nominal: tuple[np.ndarray, np.ndarray, np.ndarray],
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """n randomised (I, D, K), each [n, 7, 7]: every element × its own symmetric factor in ``scale_range``."""
     return tuple(m * symmetric_scale(rng, scale_range, n) for m in nominal)  # type: ignore[return-value]

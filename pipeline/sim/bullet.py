@@ -1,6 +1,6 @@
 """The arm and exoskeleton in pybullet (DIRECT mode, no GUI): link frames and software rendering.
 
-``ArmScene(exo)`` loads the URDF of ``pipeline.sim.urdf`` into its own pybullet client. The
+``ArmScene(exo, body)`` loads the URDF of ``pipeline.sim.urdf`` into its own pybullet client. The
 simulator's dynamics do not run in pybullet (the anatomy model does, ``pipeline.sim.anatomy``);
 pybullet checks the numpy kinematics (``link_frame``, ``path_points``) and draws frames:
 ``render(q, forces, width, height, camera)`` returns RGB uint8 [H, W, 3] from pybullet's CPU
@@ -78,12 +78,12 @@ class ArmScene:
 
     def __init__(
         self,
-        exo: CableExo | None = None,
-        body: BodyConfig | None = None,
+        exo: CableExo,
+        body: BodyConfig,
         shifts: np.ndarray | None = None,
         show_exo: bool = True,
     ):
-        self.exo = exo or CableExo()
+        self.exo = exo
         self.show_exo = show_exo
         self.client = pybullet.connect(pybullet.DIRECT)
         with tempfile.TemporaryDirectory() as tmp:
@@ -200,8 +200,8 @@ class BulletRenderer:
     """Frames for ``env.render()``: an ``ArmScene`` of the configured layout, created on first use and
     rebuilt when the attachment shifts change (a new episode moved the attachments)."""
 
-    def __init__(self, physics: PhysicsConfig | None = None, width: int = 320, height: int = 240):
-        self.physics = physics or PhysicsConfig()
+    def __init__(self, physics: PhysicsConfig, width: int = 320, height: int = 240):
+        self.physics = physics
         self.width, self.height = width, height
         self._scene: ArmScene | None = None
         self._shifts: np.ndarray | None = None

@@ -1,6 +1,7 @@
 """The environment's typed configuration: ``sim.env`` (``EnvConfig``) and the whole ``sim`` section (``sim_parts``).
 
-``sim_parts(params["sim"])`` validates the section once and returns ``SimParts(env, physics)``:
+``sim_parts(params["sim"])`` validates the section once and returns ``SimParts(env, physics)``
+(``sim_section`` turns it back into the section's dict):
 ``env`` is conf/sim/env/default.yaml as an ``EnvConfig``, ``physics`` the rest of ``sim`` as a
 ``pipeline.sim.physics.PhysicsConfig``. Where each option acts: ``assignment`` and the seeding in
 ``pipeline.sim.vector_env``; ``reward`` in ``pipeline.sim.reward``; ``observation``
@@ -10,11 +11,12 @@ and ``slow_torque_hz`` in ``pipeline.sim.observation`` and ``pipeline.sim.plant`
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import dataclasses
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pipeline.config import PARAMS_FILE, typed
+from pipeline.config import CONF_DIR, PARAMS_FILE, shipped, typed
 from pipeline.errors import ConfigError
 from pipeline.sim.baselines import BASELINE_OF_MODE, OBSERVATION_NEEDED
 from pipeline.sim.observation import ObservationConfig
@@ -31,18 +33,18 @@ RESIDUAL_BASES = ("none", *OBSERVATION_NEEDED, "baseline")  # baseline: the obse
 class EnvConfig:
     """``sim.env`` (conf/sim/env/default.yaml)."""
 
-    tremor_axes: str = "EFE"  # case string: axes of JOINTS joined by '-'
-    assignment: str = "random"  # random | cyclic | fixed (pipeline.sim.vector_env)
-    max_deviation_deg: float = 360.0  # |q| beyond this (or non-finite) ends the episode as terminated: a guard
-    slow_torque_hz: float = 1.0  # cutoff of the low-passed exoskeleton torque (reward drift, obs slow_torque)
-    action: str = "force"  # force: cable forces (the paper's) | torque: joint torques, allocated (pipeline.sim.actions)
-    allocation_iterations: int = 30  # projected-gradient iterations of the torque action's allocation
-    axis_balance: float = 1.0  # γ: the allocation weighs tremor axis i's squared residual by (τ_ref/τ_max,i)^(2γ)
-    residual: str = "none"  # none | classical | predictive | baseline: the controller the action is added to
-    residual_scale: float = 0.5  # ρ: the policy's action a adds ρ·a to the baseline's action a_base ∈ [−1, 1]
-    residual_tremor_ref: float = 0.0  # N·m; > 0: ρ is per this much tremor, scaled by the case's peak tremor torque
-    observation: ObservationConfig = field(default_factory=ObservationConfig)
-    reward: RewardConfig = field(default_factory=RewardConfig)
+    tremor_axes: str  # case string: axes of JOINTS joined by '-'
+    assignment: str  # random | cyclic | fixed (pipeline.sim.vector_env)
+    max_deviation_deg: float  # |q| beyond this (or non-finite) ends the episode as terminated: a guard
+    slow_torque_hz: float  # cutoff of the low-passed exoskeleton torque (reward drift, obs slow_torque)
+    action: str  # force: cable forces (the paper's) | torque: joint torques, allocated (pipeline.sim.actions)
+    allocation_iterations: int  # projected-gradient iterations of the torque action's allocation
+    axis_balance: float  # γ: the allocation weighs tremor axis i's squared residual by (τ_ref/τ_max,i)^(2γ)
+    residual: str  # none | classical | predictive | baseline: the controller the action is added to
+    residual_scale: float  # ρ: the policy's action a adds ρ·a to the baseline's action a_base ∈ [−1, 1]
+    residual_tremor_ref: float  # N·m; > 0: ρ is per this much tremor, scaled by the case's peak tremor torque
+    observation: ObservationConfig
+    reward: RewardConfig
 
     def __post_init__(self) -> None:
         if self.assignment not in ASSIGNMENTS:
@@ -82,17 +84,26 @@ class SimParts:
     physics: PhysicsConfig
 
 
-def sim_parts(sim_cfg: Any = None, source: str | Path = PARAMS_FILE) -> SimParts:
-    """Typed parts from the ``sim`` section: a dict (params.yaml ``sim``), ``SimParts``, or None (defaults).
+def sim_section(parts: SimParts) -> dict[str, Any]:
+    """``parts`` as the ``sim`` section of params.yaml (its keys in params.yaml's order)."""
+    physics = dataclasses.asdict(parts.physics)
+    return {"exo": physics.pop("exo"), "env": dataclasses.asdict(parts.env), **physics}
 
-    Unknown keys, wrong types and impossible values raise ConfigError naming ``source``.
+
+def sim_parts(sim_cfg: Any = None, source: str | Path = PARAMS_FILE) -> SimParts:
+    """Typed parts from the ``sim`` section: a dict (params.yaml ``sim``, complete), ``SimParts``, or
+    None (the section as ``conf/`` ships it).
+
+    Missing and unknown keys, wrong types and impossible values raise ConfigError naming ``source``.
     """
     if isinstance(sim_cfg, SimParts):
         return sim_cfg
-    sim = dict(sim_cfg or {})
+    if sim_cfg is None:
+        sim_cfg, source = shipped("sim"), CONF_DIR
+    sim = dict(sim_cfg)
     env = sim.get("env")
     try:
-        env = env if isinstance(env, EnvConfig) else typed(EnvConfig, env or {}, source, "sim.env")
+        env = env if isinstance(env, EnvConfig) else typed(EnvConfig, env, source, "sim.env")
         physics = physics_config({k: v for k, v in sim.items() if k != "env"}, source)
     except ValueError as exc:
         raise ConfigError(source, f"invalid configuration sim: {exc}") from None

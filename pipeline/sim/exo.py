@@ -17,7 +17,7 @@ cable spanning only the elbow exerts no net shoulder torque. End-point shifts (m
 body's frame, i.e. T axes at the zero pose) move p2; actuator precision scales the delivered
 force: ``torques(M, F, precision) = M · (precision ⊙ F)``.
 
-API (``CableExo(layout)``, batched over N poses q [N, 7] rad, shifts [n, 3] or [N, n, 3] m):
+API (``CableExo(layout, hand_length)``, batched over N poses q [N, 7] rad, shifts [n, 3] or [N, n, 3] m):
 ``torque_matrix(q, shifts)`` -> M [N, 7, n]; ``cable_points(q, shifts)`` -> p1, p2 [N, n, 3];
 ``cable_lengths(q, shifts)`` -> [N, n] m (path length); ``joint_positions(q)`` -> [N, 4, 3]
 (shoulder, elbow, wrist centres, hand centre of mass); ``evaluate(q, shifts)`` -> ``ExoGeometry``
@@ -31,11 +31,10 @@ over the olecranon).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from pipeline.body import HAND_LENGTH
 from pipeline.sim.kinematics import (
     BODIES,
     BODY_COL,
@@ -55,43 +54,29 @@ from pipeline.sim.kinematics import (
 class ViaConfig:
     """A guide the cable runs through: a point (m, torso frame, zero pose) fixed on a body."""
 
-    body: str = "upper_arm"
-    point: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    body: str
+    point: list[float]  # m, torso frame at the zero pose
 
 
 @dataclass
 class CableConfig:
     """One actuator: anchor → guides → attachment (m, torso frame, zero pose) on named bodies; max force N."""
 
-    name: str = ""
-    anchor_body: str = "torso"
-    anchor: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    attachment_body: str = "upper_arm"
-    attachment: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    f_max: float = 40.0
-    via: list[ViaConfig] = field(default_factory=list)
-
-
-def _paper_cables() -> list[CableConfig]:
-    """The seven actuators of Endrei et al. 2025 (docs/model.md §3)."""
-    rows = [
-        ("elbow_front", "upper_arm", [0.085, -0.475, 1.05], "forearm", [0.0902, -0.475, 0.5999], 20.0),
-        ("elbow_back", "upper_arm", [-0.065, -0.475, 1.05], "forearm", [-0.0598, -0.475, 0.5999], 20.0),
-        ("shoulder_front_upper", "torso", [0.15, -0.275, 1.2], "upper_arm", [0.085, -0.475, 1.1], 40.0),
-        ("shoulder_back_upper", "torso", [-0.15, -0.275, 1.2], "upper_arm", [-0.065, -0.475, 1.1], 40.0),
-        ("shoulder_front_lower", "torso", [0.15, -0.275, 1.0], "upper_arm", [0.085, -0.475, 1.0], 40.0),
-        ("shoulder_top", "torso", [0.01, -0.475, 1.39], "upper_arm", [0.01, -0.55, 1.05], 40.0),
-        ("shoulder_back_lower", "torso", [-0.15, -0.275, 1.0], "upper_arm", [-0.065, -0.475, 1.0], 40.0),
-    ]
-    return [CableConfig(n, ab, a, bb, b, f) for n, ab, a, bb, b, f in rows]
+    name: str
+    anchor_body: str
+    anchor: list[float]  # m
+    attachment_body: str
+    attachment: list[float]  # m
+    f_max: float  # N
+    via: list[ViaConfig]  # guides, anchor to attachment (may be empty)
 
 
 @dataclass
 class ExoLayoutConfig:
-    """An actuator layout; its defaults are the paper's (conf/sim/exo/paper.yaml)."""
+    """An actuator layout (``sim.exo``: conf/sim/exo/<name>.yaml)."""
 
-    name: str = "paper"
-    cables: list[CableConfig] = field(default_factory=_paper_cables)
+    name: str
+    cables: list[CableConfig]
 
 
 @dataclass
@@ -169,8 +154,8 @@ class CableExo:
     (segment s ends at Q_s = point n + s: the attachment of cable s for s < n, else guide s − n).
     """
 
-    def __init__(self, layout: ExoLayoutConfig | None = None, hand_length: float = HAND_LENGTH):
-        self.layout = layout or ExoLayoutConfig()
+    def __init__(self, layout: ExoLayoutConfig, hand_length: float):
+        self.layout = layout
         cables = self.layout.cables
         if not cables:
             raise ValueError(f"exo layout '{self.layout.name}' has no cables")

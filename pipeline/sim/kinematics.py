@@ -25,7 +25,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from pipeline.arm import ELBOW_CENTRE_ZERO, FOREARM_LENGTH, SHOULDER_CENTRE, UPPER_ARM_LENGTH, WRIST_CENTRE_ZERO
-from pipeline.body import HAND_LENGTH
 
 BODIES: tuple[str, ...] = ("torso", "upper_arm", "forearm", "hand", "forearm_cuff")
 #: Index into BODIES of the segment each joint moves first (whose origin is the joint's centre).
@@ -231,12 +230,12 @@ def forward_kinematics(q: np.ndarray) -> ArmPose:
     return ArmPose(rot, origin, axis, origin[:, JOINT_BODY])
 
 
-def joint_points_coefficients(hand_length: float = HAND_LENGTH) -> np.ndarray:
+def joint_points_coefficients(hand_length: float) -> np.ndarray:
     """λ [4, 14]: shoulder, elbow, wrist centres and the hand's centre of mass (``joint_positions``)."""
     hand = point_coefficients(3, np.array([0.0, 0.0, -COM_FRACTION["hand"] * hand_length]))
     return np.concatenate([_ORIGIN_COEF[1:4], hand[None]])
 
 
-def joint_positions(q: np.ndarray, hand_length: float = HAND_LENGTH) -> np.ndarray:
+def joint_positions(q: np.ndarray, hand_length: float) -> np.ndarray:
     """[N, 4, 3] m in T: shoulder, elbow and wrist centres, and the hand's centre of mass."""
     return apply_coefficients(joint_points_coefficients(hand_length), frames(q))[:, 0:3].transpose(2, 0, 1)

@@ -17,13 +17,13 @@ been applied) and the pose histories repeat the initial pose. float32, shape [N,
 | joint | shoulder, elbow, wrist centre and hand centre of mass, 4 × (x, y, z) m, torso frame | ``pose_history`` (2) | (p − shoulder centre) / 0.88 m |
 | slow_torque | 7 joints: the exoskeleton torque low-passed (first order, ``sim.env.slow_torque_hz``) up to step t−1, N·m | 1 (``slow_torque: true``) | as the static deviation it holds, K⁻¹·s / 1° (K the nominal stiffness) |
 
-The ``slow_torque`` block (ours, also in sensor mode; ``ObservationConfig.paper()`` drops it) is
+The ``slow_torque`` block (ours, also in sensor mode; ``experiment=paper`` drops it) is
 the state of the reward's drift term (``pipeline.sim.reward``): s ← α·s + (1 − α)·τ_exo after every
 step, α = exp(−2π f_c dt), 0 at the episode start; τ_exo = M(pose, shifts)·F is what a device that
 knows its forces and geometry computes. With it in the observation the drift term is Markov.
 
 The paper does not list how its 38 position values split; ours are 2 × (7 lengths + 12 joint
-coordinates) = 38, so that the paper preset (``ObservationConfig.paper()``) is 21 + 21 + 38 = 80.
+coordinates) = 38, so that the paper's layout (``experiment=paper``) is 21 + 21 + 38 = 80.
 The default config keeps a longer tremor history (6): two harmonics need ≥ 4 past samples to be
 predicted one step ahead.
 
@@ -63,15 +63,15 @@ JOINT_POINTS = ("shoulder", "elbow", "wrist", "hand")
 
 @dataclass
 class ObservationConfig:
-    mode: str = "paper"  # paper | sensor (module docstring)
-    force_history: int = 3  # samples of delivered force
-    tremor_history: int = 6  # samples of tremor torque (paper mode; the paper uses 3)
-    pose_history: int = 2  # poses of cable lengths and joint positions (paper mode)
-    sensor_history: int = 4  # samples of measured angles and rates (sensor mode)
-    angle_noise_deg: float = 0.5  # 1σ measurement noise of a joint angle, deg
-    rate_noise: float = 0.02  # 1σ measurement noise of a joint rate, rad/s
-    slow_torque: bool = True  # the low-passed exoskeleton torque block (module docstring)
-    tremor_estimate: bool = True  # sensor mode: the estimated tremor torque's history (module docstring)
+    mode: str  # paper | sensor (module docstring)
+    force_history: int  # samples of delivered force
+    tremor_history: int  # samples of tremor torque (paper mode; the paper uses 3)
+    pose_history: int  # poses of cable lengths and joint positions (paper mode)
+    sensor_history: int  # samples of measured angles and rates (sensor mode)
+    angle_noise_deg: float  # 1σ measurement noise of a joint angle, deg
+    rate_noise: float  # 1σ measurement noise of a joint rate, rad/s
+    slow_torque: bool  # the low-passed exoskeleton torque block (module docstring)
+    tremor_estimate: bool  # sensor mode: the estimated tremor torque's history (module docstring)
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -81,11 +81,6 @@ class ObservationConfig:
                 raise ValueError(f"observation.{name} must be >= 1")
         if self.sensor_history < 2 and self.mode == "sensor":
             raise ValueError("observation.sensor_history must be >= 2 in sensor mode")
-
-    @classmethod
-    def paper(cls) -> "ObservationConfig":
-        """The paper's 80-value layout."""
-        return cls(mode="paper", force_history=3, tremor_history=3, pose_history=2, slow_torque=False)
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ group ``sim/exo``: paper, paper_plus, ...). Unknown keys are rejected.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -24,12 +24,12 @@ OTHER_KEYS = ("env",)
 
 @dataclass
 class PhysicsConfig:
-    dt: float = 0.025  # s, control and simulation step (40 Hz)
-    body: BodyConfig = field(default_factory=BodyConfig)
-    anatomy: AnatomyConfig = field(default_factory=AnatomyConfig)
-    tremor: TremorConfig = field(default_factory=TremorConfig)
-    randomisation: RandomisationConfig = field(default_factory=RandomisationConfig)
-    exo: ExoLayoutConfig = field(default_factory=ExoLayoutConfig)
+    dt: float  # s, control and simulation step (40 Hz)
+    body: BodyConfig
+    anatomy: AnatomyConfig
+    tremor: TremorConfig
+    randomisation: RandomisationConfig
+    exo: ExoLayoutConfig
 
 
 def physics_config(sim: dict[str, Any], source: str | Path = PARAMS_FILE) -> PhysicsConfig:
@@ -45,7 +45,7 @@ def physics_config(sim: dict[str, Any], source: str | Path = PARAMS_FILE) -> Phy
             raise ValueError(f"dt must be > 0 s, got {cfg.dt}")
         cfg.anatomy.matrices()
         TremorGenerator(cfg.tremor)
-        CableExo(cfg.exo)
+        CableExo(cfg.exo, cfg.body.hand_length)
     except ValueError as exc:
         raise ConfigError(source, f"invalid configuration sim: {exc}") from None
     return cfg

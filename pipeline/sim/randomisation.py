@@ -1,6 +1,6 @@
 """Per-episode domain randomisation (docs/model.md §4): anatomy, actuators, tremor.
 
-``sample_episode_params(rng, ranges, n_cables)`` draws one episode's physical parameters from
+``sample_episode_params(rng, ranges, n_cables, nominal)`` draws one episode's physical parameters from
 ``RandomisationRanges`` (``sim.randomisation.train`` or ``.test`` in conf/sim/default.yaml). The
 draws are made in a fixed order and never depend on the tremor mask, so one seed gives the same
 episode in every tremor case and for every controller (paired evaluation).
@@ -8,34 +8,29 @@ episode in every tremor case and for every controller (paired evaluation).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from pipeline.arm import N_JOINTS
-from pipeline.body import D_NOMINAL, I_NOMINAL, K_NOMINAL
 from pipeline.sim.anatomy import symmetric_scale
 from pipeline.sim.tremor import PatientSpread, PatientTremor, TremorParams
 
 
-def _pair(lo: float, hi: float):
-    return field(default_factory=lambda: [lo, hi])
-
-
 @dataclass
 class RandomisationRanges:
-    """[low, high] of every randomised quantity; defaults are the paper's training ranges."""
+    """[low, high] of every randomised quantity (``sim.randomisation.<train|test|beyond>``)."""
 
-    anatomy_scale: list[float] = _pair(0.9, 1.1)  # factor on every element of I, D, K (symmetric)
-    precision: list[float] = _pair(0.97, 1.03)  # delivered / commanded force, per cable
-    shift: list[float] = _pair(0.0, 0.02)  # m, |shift| per axis of each attachment point (random sign)
-    f1: list[float] = _pair(4.0, 6.0)  # Hz, first tremor harmonic
-    f2: list[float] = _pair(8.0, 12.0)  # Hz, second tremor harmonic
-    amplitude: list[float] = _pair(0.1, 1.0)  # × the axis's maximum tremor torque
-    a1_db: list[float] = _pair(-5.0, 0.0)  # level of the first harmonic, dB
-    a2_db: list[float] = _pair(-20.0, -10.0)  # level of the second harmonic, dB
-    modulation_depth: list[float] = _pair(0.0, 0.0)  # depth d of the tremor's amplitude modulation (0: none)
-    modulation_hz: list[float] = _pair(0.0, 0.0)  # Hz, its frequency
+    anatomy_scale: list[float]  # factor on every element of I, D, K (symmetric)
+    precision: list[float]  # delivered / commanded force, per cable
+    shift: list[float]  # m, |shift| per axis of each attachment point (random sign)
+    f1: list[float]  # Hz, first tremor harmonic
+    f2: list[float]  # Hz, second tremor harmonic
+    amplitude: list[float]  # × the axis's maximum tremor torque
+    a1_db: list[float]  # level of the first harmonic, dB
+    a2_db: list[float]  # level of the second harmonic, dB
+    modulation_depth: list[float]  # depth d of the tremor's amplitude modulation (0: none)
+    modulation_hz: list[float]  # Hz, its frequency
 
     def __post_init__(self) -> None:
         for name in self.__dataclass_fields__:
@@ -44,35 +39,13 @@ class RandomisationRanges:
                 raise ValueError(f"randomisation range '{name}' must be [low, high] with low <= high, got {value}")
 
 
-def _test_ranges() -> RandomisationRanges:
-    return RandomisationRanges(
-        anatomy_scale=[0.875, 1.125],
-        precision=[0.96, 1.04],
-        shift=[0.0, 0.025],
-        f1=[3.75, 6.25],
-        f2=[7.5, 12.5],
-        amplitude=[0.05, 1.05],
-    )
-
-
-def _beyond_ranges() -> RandomisationRanges:
-    return RandomisationRanges(
-        anatomy_scale=[0.85, 1.15],
-        precision=[0.94, 1.06],
-        shift=[0.0, 0.035],
-        f1=[3.5, 6.5],
-        f2=[7.0, 13.0],
-        amplitude=[0.05, 1.2],
-    )
-
-
 @dataclass
 class RandomisationConfig:
     """Training, (out-of-distribution) testing and beyond-testing ranges: each set contains the one before."""
 
-    train: RandomisationRanges = field(default_factory=RandomisationRanges)
-    test: RandomisationRanges = field(default_factory=_test_ranges)
-    beyond: RandomisationRanges = field(default_factory=_beyond_ranges)
+    train: RandomisationRanges
+    test: RandomisationRanges
+    beyond: RandomisationRanges
 
 
 #: Draws of an episode's anatomy before its range is judged unable to give a positive definite one.
@@ -128,7 +101,7 @@ def sample_episode_params(
     rng: np.random.Generator,
     ranges: RandomisationRanges,
     n_cables: int,
-    nominal: tuple[np.ndarray, np.ndarray, np.ndarray] = (I_NOMINAL, D_NOMINAL, K_NOMINAL),
+    nominal: tuple[np.ndarray, np.ndarray, np.ndarray],
 ) -> EpisodeParams:
     """Draw one episode: anatomy, actuator precision and shifts, tremor frequencies/levels/phases,
     then, only where the ranges modulate the tremor (``modulation_depth`` above 0), the modulation's
@@ -161,10 +134,3 @@ def sample_episode_params(
         tremor.modulation_hz = float(rng.uniform(*ranges.modulation_hz))
         tremor.modulation_phase = float(rng.uniform(0.0, 2 * np.pi))
     return EpisodeParams(inertia, damping, stiffness, precision, shifts, tremor)
-
-
-def nominal_episode_params(n_cables: int, tremor: TremorParams) -> EpisodeParams:
-    """Unrandomised physics (nominal anatomy, exact actuators) with the given tremor."""
-    return EpisodeParams(
-        I_NOMINAL.copy(), D_NOMINAL.copy(), K_NOMINAL.copy(), np.ones(n_cables), np.zeros((n_cables, 3)), tremor
-    )

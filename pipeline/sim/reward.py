@@ -30,7 +30,7 @@ tremor over the new episodes (``Plant.free_deviation``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -54,14 +54,14 @@ RELATIVE_TERMS: tuple[str, ...] = ("suppression", "drift", "unwanted", "force", 
 class RelativeRewardConfig:
     """Weights and scales of the ``relative`` form (module table)."""
 
-    w_suppression: float = 1.0
-    suppression_clip: float = 3.0  # c: a step's suppression on an axis is at least −c
-    band_hz: list[float] = field(default_factory=lambda: [3.0, 13.0])  # the tremor band of y (Hz)
-    w_drift: float = 1.0
-    drift_scale_deg: float = 30.0  # d_0, deg: Σ_j (v_j/d_0)² costs w_drift
-    w_unwanted: float = 0.0
-    w_force: float = 0.05
-    w_smooth: float = 0.05
+    w_suppression: float
+    suppression_clip: float  # c: a step's suppression on an axis is at least −c
+    band_hz: list[float]  # the tremor band of y (Hz)
+    w_drift: float
+    drift_scale_deg: float  # d_0, deg: Σ_j (v_j/d_0)² costs w_drift
+    w_unwanted: float
+    w_force: float
+    w_smooth: float
 
     def __post_init__(self) -> None:
         if self.suppression_clip <= 0 or self.drift_scale_deg <= 0:
@@ -74,21 +74,16 @@ class RelativeRewardConfig:
 class RewardConfig:
     """``sim.env.reward``: the form and each form's settings."""
 
-    form: str = "relative"  # relative (ours) | paper (eq. 12–17, repaired)
-    relative: RelativeRewardConfig = field(default_factory=RelativeRewardConfig)
-    paper: PaperRewardConfig = field(default_factory=PaperRewardConfig)
-    drift: str = "torque"  # the paper form's drift d: torque (K⁻¹·s) | deviation (v, the low-passed deviation)
+    form: str  # relative (ours) | paper (eq. 12–17, repaired)
+    relative: RelativeRewardConfig
+    paper: PaperRewardConfig
+    drift: str  # the paper form's drift d: torque (K⁻¹·s) | deviation (v, the low-passed deviation)
 
     def __post_init__(self) -> None:
         if self.form not in FORMS:
             raise ValueError(f"reward.form must be one of {FORMS}, got {self.form!r}")
         if self.drift not in DRIFTS:
             raise ValueError(f"reward.drift must be one of {DRIFTS}, got {self.drift!r}")
-
-    @classmethod
-    def paper_form(cls) -> "RewardConfig":
-        """The paper's reward as written (its weights, no drift term)."""
-        return cls(form="paper", paper=PaperRewardConfig.paper())
 
     @property
     def terms(self) -> tuple[str, ...]:

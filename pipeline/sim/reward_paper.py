@@ -16,7 +16,7 @@ d [N, 7] (rad, r_drift). The residual on an axis is
 | r_unwanted | exp(−Σ_U abs(τ_x,i)/s_u) − 1 ∈ (−1, 0] | eq. 17: exp(−Σ_U r_i/((F_e+F_s)/2)) | eq. 17 divides N·m by N and pays 1 for doing nothing; ours uses a torque scale s_u = ``unwanted_scale`` N·m and is 0 for no interference |
 | r_drift | exp(−Σ_j (d_j/d_0)²) − 1 ∈ (−1, 0], d = K⁻¹·s | none | the paper's terms pay only per-step cancellation; cables pull only, so cancelling a large tremor saturates asymmetrically and leaves a slow (DC) torque that drags the arm off its voluntary path (EFE K ≈ 8.7 N·m/rad, FPS K ≈ 0.76). s is the exoskeleton torque low-passed by the environment (first order, ``slow_torque_hz``, observed as the ``slow_torque`` block, so the term is Markov in the observation), K the nominal stiffness, d the static deviation s would hold (rad); d_0 = ``drift_scale_deg``. 0 without force |
 
-r_drift is ours (weight 0 in ``PaperRewardConfig.paper()``). F_e, F_s: the elbow and shoulder actuator limits (the largest of each), as in the paper. Every term
+r_drift is ours (weight 0 in ``experiment=paper``). F_e, F_s: the elbow and shoulder actuator limits (the largest of each), as in the paper. Every term
 is 0 when the exoskeleton does nothing, so a zero-force policy earns a return of exactly 0 and
 anything above 0 is suppression paid for by effort, jerk and interference. The paper also weights
 r_axis twice (w_a inside eq. 13 and in eq. 12); we weight it once. Forces before the episode's
@@ -47,27 +47,22 @@ _TORQUE_GAIN = 1.0 / (1.0 - _E_INV)
 class PaperRewardConfig:
     """Weights of the six terms and the normalisers that keep each bounded.
 
-    Defaults depart from the paper's weights (``PaperRewardConfig.paper()``: 0.05 force, 0.5 unwanted,
-    s_u 2.5 N·m): force 0.25, unwanted 1.0 with s_u = 0.25 N·m. Measured on the default budget
+    The shipped weights (conf/sim/env/default.yaml) depart from the paper's (``experiment=paper``:
+    0.05 force, 0.5 unwanted, s_u 2.5 N·m): force 0.25, unwanted 1.0 with s_u = 0.25 N·m. Measured on the default budget
     (EFE, test ranges): the paper's weights let TD7 pull the shoulder cables for nothing (0.26 N·m
     off-axis torque, 4.5° slow SAA deviation); these cut that to the oracle's 0.016 N·m and the
     worst-joint slow deviation to ≈ 2.4° at 73–74 % tremor-band power removal (2 seeds).
     """
 
-    w_axis: float = 0.5
-    w_torque: float = 0.9
-    w_force: float = 0.25
-    w_smooth: float = 0.05
-    w_unwanted: float = 1.0
-    torque_eps: float = 0.05  # ε_i of r_torque as a fraction of axis i's maximum tremor torque
-    unwanted_scale: float = 0.25  # s_u, N·m of torque on non-tremor axes that costs 1 − e⁻¹ of w_unwanted
-    w_drift: float = 1.0
-    drift_scale_deg: float = 2.0  # d_0, deg of estimated slow deviation K⁻¹·s that costs 1 − e⁻¹ of w_drift
-
-    @classmethod
-    def paper(cls) -> "PaperRewardConfig":
-        """The paper's weights (eq. 12), with this module's bounded terms (no drift term)."""
-        return cls(w_force=0.05, w_unwanted=0.5, unwanted_scale=2.5, w_drift=0.0)
+    w_axis: float
+    w_torque: float
+    w_force: float
+    w_smooth: float
+    w_unwanted: float
+    torque_eps: float  # ε_i of r_torque as a fraction of axis i's maximum tremor torque
+    unwanted_scale: float  # s_u, N·m of torque on non-tremor axes that costs 1 − e⁻¹ of w_unwanted
+    w_drift: float
+    drift_scale_deg: float  # d_0, deg of estimated slow deviation K⁻¹·s that costs 1 − e⁻¹ of w_drift
 
     def __post_init__(self) -> None:
         if self.torque_eps <= 0 or self.unwanted_scale <= 0 or self.drift_scale_deg <= 0:

@@ -37,17 +37,13 @@ amplitude. The case ``auto`` is the patient's tremor axes.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
 from pipeline.arm import JOINTS, N_JOINTS
-
-#: Maximum tremor torque per axis, N·m (docs/model.md §4).
-MAX_TREMOR_TORQUE = np.array([10.0, 5.0, 2.5, 5.0, 5.0, 0.5, 0.5])
-
 
 SOURCES = ("generic", "patient")
 AUTO_CASE = "auto"  # the patient's identified tremor axes
@@ -63,24 +59,24 @@ DEFAULT_HARMONIC_RATIO = 0.1
 class PatientSpread:
     """How far the episodes' tremor strays from the patient's identified one."""
 
-    frequency_hz: float = 0.25  # f1 within the dominant frequency ± this; f2 within the harmonic's ± twice it
-    amplitude: list[float] = field(default_factory=lambda: [0.8, 1.25])  # factor on the patient's torque
-    harmonic_db: float = 3.0  # the harmonic's level within the identified one ± this, dB
-    modulation_depth: float = 0.1  # the amplitude modulation's depth within the identified one ± this (wrist patient)
-    modulation_hz: float = 0.05  # ... its frequency within the identified one ± this, Hz
+    frequency_hz: float  # f1 within the dominant frequency ± this; f2 within the harmonic's ± twice it
+    amplitude: list[float]  # [low, high] factor on the patient's torque
+    harmonic_db: float  # the harmonic's level within the identified one ± this, dB
+    modulation_depth: float  # the amplitude modulation's depth within the identified one ± this (wrist patient)
+    modulation_hz: float  # ... its frequency within the identified one ± this, Hz
 
 
 @dataclass
 class TremorConfig:
-    max_torque: list[float] = field(default_factory=lambda: MAX_TREMOR_TORQUE.tolist())  # N·m per axis
-    noise_std: float = 0.1  # std of the white noise relative to the RMS of the two harmonics
-    source: str = "generic"  # generic (sim.randomisation) | patient (around the identified tremor)
-    test_source: str = ""  # the test ranges' source (evaluation); empty: ``source``
-    patient: str = ""  # subject whose <patient_dir>/<patient>.json the patient source uses
-    patient_dir: str = "processed/tremor"  # the tremor stage's outputs (relative to the working directory)
-    patient_axes: str = ""  # a wrist patient's tremor axes for case auto ('-'-joined); empty: sim.env.tremor_axes
-    patient_train: PatientSpread = field(default_factory=PatientSpread)
-    patient_test: PatientSpread = field(default_factory=lambda: PatientSpread(0.5, [0.6, 1.5], 6.0, 0.2, 0.1))
+    max_torque: list[float]  # N·m per axis, the peak at amplitude 1
+    noise_std: float  # std of the white noise relative to the RMS of the two harmonics
+    source: str  # generic (sim.randomisation) | patient (around the identified tremor)
+    test_source: str  # the test ranges' source (evaluation); empty: ``source``
+    patient: str  # subject whose <patient_dir>/<patient>.json the patient source uses
+    patient_dir: str  # the tremor stage's outputs (relative to the working directory)
+    patient_axes: str  # a wrist patient's tremor axes for case auto ('-'-joined); empty: sim.env.tremor_axes
+    patient_train: PatientSpread
+    patient_test: PatientSpread
 
     def __post_init__(self) -> None:
         if self.source not in SOURCES:
@@ -238,10 +234,10 @@ def axis_mask(axes: str | Sequence[str]) -> np.ndarray:
 class TremorGenerator:
     """Generates whole-episode tremor torque sequences [T, 7] in N·m (see module docstring)."""
 
-    def __init__(self, config: TremorConfig | None = None, axis_scale: np.ndarray | None = None, normalise: str = "peak"):
+    def __init__(self, config: TremorConfig, axis_scale: np.ndarray | None = None, normalise: str = "peak"):
         if normalise not in NORMALISATIONS:
             raise ValueError(f"tremor normalisation must be one of {', '.join(NORMALISATIONS)}, got {normalise!r}")
-        self.config = config or TremorConfig()
+        self.config = config
         self.normalise = normalise
         self.max_torque = np.asarray(self.config.max_torque, dtype=float)
         if self.max_torque.shape != (N_JOINTS,):

@@ -75,9 +75,8 @@ def _massless(name: str, visual: str = "") -> str:
     return f'<link name="{name}">{_inertial(1e-4, (0, 0, 0), 1e-8, 1e-8, 1e-8)}{visual}</link>'
 
 
-def build_urdf(exo: CableExo, body: BodyConfig | None = None, shifts: np.ndarray | None = None) -> str:
+def build_urdf(exo: CableExo, body: BodyConfig, shifts: np.ndarray | None = None) -> str:
     """URDF text of the arm with the cable markers of ``exo`` (attachments moved by ``shifts`` [n, 3] m)."""
-    body = body or BodyConfig()
     hand_len = body.hand_length
     box = '<box size="{}"/>'.format
     torso = _visual(box(_v(TORSO_SIZE)), TORSO_CENTRE, TORSO_RGBA)

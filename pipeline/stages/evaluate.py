@@ -16,14 +16,14 @@ import sys
 from pathlib import Path
 
 from pipeline.config import load_params
+from pipeline.evaluate.config import evaluation_params
 from pipeline.evaluate.run import evaluate_case, headline_lines, jsonable, write_outputs
 from pipeline.stages._cli import parser, run
 
 
 def main(args: argparse.Namespace) -> None:
-    params = load_params(args.params)
-    ev = evaluate_case(args.case, params, root=args.root, models_dir=args.models, source=args.params,
-                       progress=not args.no_progress)
+    p = evaluation_params(load_params(args.params), args.params)
+    ev = evaluate_case(args.case, p, root=args.root, models_dir=args.models, progress=not args.no_progress)
     paths = write_outputs(ev, args.root)
     print("\n".join(headline_lines(jsonable(ev.metrics_json()))))
     print(f"wrote {paths['metrics']}, {paths['evaluation']}/, {paths['plots']}/")

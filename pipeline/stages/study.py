@@ -16,11 +16,13 @@ from pathlib import Path
 
 from pipeline.config import load_params
 from pipeline.stages._cli import parser, run
+from pipeline.study.config import study_params
 from pipeline.study.run import run_study
 
 
 def main(args: argparse.Namespace) -> None:
-    summary = run_study(load_params(args.params), args.observation, args.root, args.checkpoints, str(args.params))
+    p = study_params(load_params(args.params), args.params)
+    summary = run_study(p, args.observation, args.root, args.checkpoints)
     for w in summary["workers"]:
         print(f"worker {'+'.join(w['cases'])}: {w['members']} members, training {w['train_s']:.0f} s, "
               f"evaluation {w['evaluate_s']:.0f} s")

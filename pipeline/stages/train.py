@@ -23,12 +23,12 @@ from pathlib import Path
 from pipeline.config import load_params
 from pipeline.stages._cli import parser, run
 from pipeline.train.case import train_case
+from pipeline.train.config import training_params
 
 
 def main(args: argparse.Namespace) -> None:
-    params = load_params(args.params)
-    path = train_case(args.case, params, args.models, args.checkpoints, args.live, source=args.params,
-                      progress=not args.no_progress)
+    p = training_params(load_params(args.params), args.params)
+    path = train_case(args.case, p, args.models, args.checkpoints, args.live, progress=not args.no_progress)
     print(f"wrote {', '.join(str(p) + '/' for p in sorted(path.iterdir()))}")
 
 

@@ -1,15 +1,17 @@
 """Typed configuration of the study (``study:`` in params.yaml, ``conf/study/default.yaml``) and
-where its outputs go (``group_name``, ``STUDY_FILE``)."""
+where its outputs go (``group_name``, ``STUDY_FILE``). ``study_params(params)`` types, once, every
+section the study reads (``StudyParams``: the evaluation's, ``pipeline.evaluate.config``, and ``study``)."""
 
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from pipeline.config import section, typed
 from pipeline.errors import ConfigError
+from pipeline.evaluate.config import EvaluationParams, evaluation_params
 from pipeline.sim.observation import MODES
 from pipeline.train.config import case_axes
 
@@ -31,15 +33,15 @@ class StudyConfig:
     process one batched agent over its share of the cases.
     """
 
-    observations: list[str] = field(default_factory=list)
+    observations: list[str]
     """Observation modes (``sim.env.observation.mode``): one ``study@<mode>`` each; empty: no study."""
-    cases: list[str] = field(default_factory=all_cases)
-    """Tremor cases, axes joined by '-' (default: the paper's 15)."""
-    workers: int = 2
+    cases: list[str]
+    """Tremor cases, axes joined by '-' (conf/: the paper's 15, ``all_cases()``)."""
+    workers: int
     """Processes per observation mode (one torch thread each); the cases are dealt out between them."""
-    animate: bool = False
+    animate: bool
     """Render ``arm.gif`` for every case (≈ 5 s of CPU per case)."""
-    beyond: bool = True
+    beyond: bool
     """Also evaluate every case on ``sim.randomisation.beyond``, ranges wider than the test ranges,
     with TD7 and the baselines that need no privileged signal beside it (``BEYOND_CONTROLLERS``)."""
 
@@ -63,6 +65,18 @@ def study_config(params: dict[str, Any], source: str | Path = "params.yaml") -> 
     if cfg.workers < 1:
         raise ConfigError(source, f"study.workers must be >= 1, got {cfg.workers}")
     return cfg
+
+
+@dataclass
+class StudyParams(EvaluationParams):
+    """The evaluation's sections and ``study``, typed and checked (``study_params``)."""
+
+    study: StudyConfig
+
+
+def study_params(params: dict[str, Any], source: str | Path = "params.yaml") -> StudyParams:
+    """``StudyParams`` from the whole params.yaml ``params``; ConfigError naming ``source``."""
+    return StudyParams(**vars(evaluation_params(params, source)), study=study_config(params, source))
 
 
 def group_name(observation: str) -> str:

@@ -1,6 +1,6 @@
 """Train one tremor case's seeds and write what the training stage leaves behind.
 
-``train_case(case, params, models_dir, checkpoints_dir, live_dir)`` trains every seed of
+``train_case(case, p, models_dir, checkpoints_dir, live_dir)`` trains every seed of
 ``train.seeds`` together (``pipeline.train.run.train_members``), resuming from and checkpointing to
 ``<checkpoints_dir>/<case>/``; it writes each seed's curves below ``<live_dir>/<case>/``, the compact
 summary ``<live_dir>/<case>.json`` (``case_summary``: the last logged figures, median over the
@@ -22,7 +22,9 @@ import numpy as np
 
 from pipeline.io import atomic_dir, write_json
 from pipeline.train.export import write_model_dir
-from pipeline.train.run import GENERIC, Outcome, case_members, member_sim, train_config, train_members
+from pipeline.sim.env_config import sim_section
+from pipeline.train.config import TrainingParams
+from pipeline.train.run import GENERIC, Outcome, case_members, member_sim, train_members
 
 #: The summary's figures: the last logged value of each, median over the seeds.
 SUMMARY_KEYS = ("train/return", "train/suppression/", "train/voluntary_rms_deg/", "train/force_n", "train/updates",
@@ -54,7 +56,7 @@ def case_summary(seeds: Sequence[int], histories: Sequence[Sequence[dict[str, fl
     return out
 
 
-def write_models(outcome: Outcome, params: dict[str, Any], models_dir: str | Path) -> list[Path]:
+def write_models(outcome: Outcome, models_dir: str | Path) -> list[Path]:
     """``<models_dir>/<case>/<member directory>/`` (``seed_<s>/``; the generic-trained baseline's
     ``generic/seed_<s>/``) for every member of ``outcome``; each case's directory atomically."""
     s = outcome.setup
@@ -64,16 +66,16 @@ def write_models(outcome: Outcome, params: dict[str, Any], models_dir: str | Pat
             for k, m in enumerate(s.members):
                 if m.case != case:
                     continue
-                sim = member_sim(params.get("sim", {}), m)
+                sim = member_sim(s.sim, m)
                 resolved = {
                     "case": case,
                     "axes": s.env(k).unwrapped.case,  # the tremor axes trained on (case auto: the patient's)
                     "seed": m.seed,
-                    "tremor_source": m.tremor_source or (sim.get("tremor") or {}).get("source", "generic"),
+                    "tremor_source": m.tremor_source or sim.physics.tremor.source,
                     "batch_seeds": [b.seed for b in s.members if b.case == case and b.tremor_source == m.tremor_source],
                     "train": dataclasses.asdict(s.cfg),
                     "agent": dataclasses.asdict(s.agent_cfg),
-                    "sim": sim,
+                    "sim": sim_section(sim),
                     "references": [r.name for r in s.references],
                     "obs_dim": s.spec["obs_dim"],
                     "action_dim": s.spec["action_dim"],
@@ -86,8 +88,8 @@ def write_models(outcome: Outcome, params: dict[str, Any], models_dir: str | Pat
     return written
 
 
-def train_case(case: str, params: dict, models_dir: Path, checkpoints_dir: Path, live_dir: Path,
-               source: str | Path = "params.yaml", progress: bool = True) -> Path:
+def train_case(case: str, p: TrainingParams, models_dir: Path, checkpoints_dir: Path, live_dir: Path,
+               progress: bool = True) -> Path:
     """Train ``train.seeds`` of ``case`` (resuming from ``checkpoints_dir/<case>``), write
     ``models_dir/<case>/seed_<s>/`` and ``live_dir/<case>.json``; return ``models_dir/<case>``.
 
@@ -95,8 +97,7 @@ def train_case(case: str, params: dict, models_dir: Path, checkpoints_dir: Path,
     is written it is deleted, so a later run with other settings starts afresh instead of meeting a
     checkpoint of a different configuration.
     """
-    cfg = train_config(params, source)
-    members = case_members(case, cfg.seeds, cfg.generic_baseline)
+    members = case_members(case, p.train.seeds, p.train.generic_baseline)
     checkpoint_dir = Path(checkpoints_dir) / case
     case_live = Path(live_dir) / case
     keep = {m.directory.split("/")[0] for m in members}
@@ -104,14 +105,14 @@ def train_case(case: str, params: dict, models_dir: Path, checkpoints_dir: Path,
         for stale in case_live.iterdir():
             if stale.name not in keep:
                 shutil.rmtree(stale) if stale.is_dir() else stale.unlink()
-    outcome = train_members(members, params, checkpoint_dir=checkpoint_dir,
-                            live_dirs=[case_live / m.directory for m in members], source=source, progress=progress)
+    outcome = train_members(members, p, checkpoint_dir=checkpoint_dir,
+                            live_dirs=[case_live / m.directory for m in members], progress=progress)
     primary = [k for k, m in enumerate(members) if not m.tremor_source]
     summary = case_summary([members[k].seed for k in primary], [outcome.histories[k] for k in primary])
     baseline = [k for k, m in enumerate(members) if m.tremor_source == GENERIC]
     if baseline:  # the generic-trained controllers' figures beside the patient-trained ones'
         summary[GENERIC] = case_summary([members[k].seed for k in baseline], [outcome.histories[k] for k in baseline])
     write_json(summary, Path(live_dir) / f"{case}.json")
-    (path,) = write_models(outcome, params, models_dir)
+    (path,) = write_models(outcome, models_dir)
     shutil.rmtree(checkpoint_dir, ignore_errors=True)
     return path

@@ -1,11 +1,11 @@
 """Train TD7 agents for tremor cases, several at once: environments, batched agent, loop, logging.
 
 A *member* is one (case, seed) pair with its own agent and its own environment copies;
-``train_members(members, params, ...)`` trains any list of them together as one batched agent
+``train_members(members, p, ...)`` trains any list of them together as one batched agent
 (``pipeline.agent.TD7``; members may have different cases as long as their observation and
-action sizes agree), and ``train(case, params, ...)`` trains ``train.seeds`` of one case. It builds
-each member's vector environment from the reference trajectories and ``params`` (the whole
-params.yaml as a dict), resumes from ``<checkpoint_dir>/state.pt`` when one is there, and runs the
+action sizes agree), and ``train(case, p, ...)`` trains ``train.seeds`` of one case. It builds
+each member's vector environment from the reference trajectories and ``p`` (the typed sections of
+params.yaml, ``pipeline.train.config.training_params``), resumes from ``<checkpoint_dir>/state.pt`` when one is there, and runs the
 budget (``train.steps`` environment steps per member) in chunks: every ``train.log_every`` steps
 each member's finished episodes go to its dvclive directory and the progress bar, every
 ``train.checkpoint_every`` steps the whole training state (all members) is saved. Logged per
@@ -37,14 +37,13 @@ from dvclive import Live as DvcLive
 from tqdm import tqdm
 
 from pipeline.agent import TD7, TD7Config, Trained, Trainer
-from pipeline.config import section, typed
 from pipeline.errors import ConfigError
 from pipeline.sim.baselines import BASELINE_OF_MODE, make_controller
-from pipeline.sim.env_config import ASSIGNMENTS
+from pipeline.sim.env_config import SimParts
 from pipeline.sim.references import Reference, load_references, movement_groups
 from pipeline.sim.vector_env import make_vector_env
 from pipeline.train import state as checkpoint
-from pipeline.train.config import AUTO_SUBJECTS, RESUMABLE_FIELDS, TEACHERS, TrainConfig, case_axes, reference_files
+from pipeline.train.config import RESUMABLE_FIELDS, TrainConfig, TrainingParams, case_axes, reference_files
 from pipeline.train.episodes import EpisodeStats, EpisodeSummary
 
 log = logging.getLogger(__name__)
@@ -105,32 +104,15 @@ def case_members(case: str, seeds: Sequence[int], generic_baseline: bool = False
 GENERIC = "generic"
 
 
-def member_sim(sim: dict[str, Any], member: Member) -> dict[str, Any]:
-    """The ``sim`` section for ``member``'s environments: ``sim`` itself, or with the member's tremor
-    source for the training ranges (the test ranges keep ``sim.tremor``'s, so that case ``auto``
-    still resolves to the patient's axes)."""
+def member_sim(sim: SimParts, member: Member) -> SimParts:
+    """The ``sim`` configuration of ``member``'s environments: ``sim`` itself, or with the member's
+    tremor source for the training ranges (the test ranges keep ``sim.tremor``'s, so that case
+    ``auto`` still resolves to the patient's axes)."""
     if not member.tremor_source:
         return sim
-    tremor = dict(sim.get("tremor") or {})
-    tremor["test_source"] = tremor.get("test_source") or tremor.get("source", "generic")
-    tremor["source"] = member.tremor_source
-    return {**sim, "tremor": tremor}
-
-
-def train_config(params: dict[str, Any], source: str | Path = "params.yaml") -> TrainConfig:
-    """The typed ``train`` section, with its values checked."""
-    cfg = typed(TrainConfig, section(params, "train", source), source, "train")
-    if cfg.steps < 1 or cfg.num_envs < 1 or cfg.checkpoint_every < 1 or cfg.log_every < 1 or cfg.threads < 1:
-        raise ConfigError(source, "train.steps, num_envs, checkpoint_every, log_every and threads must be >= 1")
-    if not cfg.seeds or len(set(cfg.seeds)) != len(cfg.seeds):
-        raise ConfigError(source, f"train.seeds must be a non-empty list of distinct integers, got {list(cfg.seeds)}")
-    if cfg.assignment not in ASSIGNMENTS:
-        raise ConfigError(source, f"train.assignment must be one of {list(ASSIGNMENTS)}, got {cfg.assignment!r}")
-    if cfg.subjects != AUTO_SUBJECTS and not (isinstance(cfg.subjects, list) and all(isinstance(x, str) for x in cfg.subjects)):
-        raise ConfigError(source, f"train.subjects must be a list of subject names or {AUTO_SUBJECTS!r}, got {cfg.subjects!r}")
-    if cfg.teacher not in TEACHERS:
-        raise ConfigError(source, f"train.teacher must be one of {list(TEACHERS)}, got {cfg.teacher!r}")
-    return cfg
+    tremor = sim.physics.tremor
+    tremor = dataclasses.replace(tremor, test_source=tremor.test_source or tremor.source, source=member.tremor_source)
+    return dataclasses.replace(sim, physics=dataclasses.replace(sim.physics, tremor=tremor))
 
 
 def make_teacher(name: str, env: Any, drift_weight: float = 0.0) -> Any:
@@ -149,6 +131,7 @@ class Setup:
     members: list[Member]
     cfg: TrainConfig
     agent_cfg: TD7Config
+    sim: SimParts
     references: list[Reference]
     trainer: Trainer
     device: torch.device
@@ -163,17 +146,15 @@ class Setup:
         return self.trainer.envs[k]
 
 
-def build(members: Sequence[Member], params: dict[str, Any], references: list[Reference],
-          source: str | Path = "params.yaml") -> Setup:
+def build(members: Sequence[Member], p: TrainingParams, references: list[Reference]) -> Setup:
     """Environments (each wrapped in EpisodeStats), batched agent and trainer for ``members``."""
     members = list(members)
+    source = p.source
     if not members or len(set(members)) != len(members):
         raise ConfigError(source, f"members to train must be distinct (case, seed) pairs, got {[m.name for m in members]}")
-    cfg = train_config(params, source)
-    agent_cfg = typed(TD7Config, section(params, "agent", source), source, "agent")
+    cfg, agent_cfg, sim = p.train, p.agent, p.sim
     torch.set_num_threads(cfg.threads)
     device = resolve_device(cfg.device)
-    sim = params.get("sim", {})
     envs = []
     for m in members:
         if m.case != "auto":  # auto: the patient's identified axes (sim.tremor), resolved by the env
@@ -201,7 +182,7 @@ def build(members: Sequence[Member], params: dict[str, Any], references: list[Re
     spec = {
         "cases": [m.case for m in members], "seeds": seeds,
         **({"tremor_sources": [m.tremor_source for m in members]} if any(m.tremor_source for m in members) else {}), "obs_dim": obs_dim, "action_dim": action_dim,
-        "n_groups": n_groups, "agent": dataclasses.asdict(agent_cfg), "sim": sim,
+        "n_groups": n_groups, "agent": dataclasses.asdict(agent_cfg), "sim": dataclasses.asdict(sim),
         # the members are checked on their own (a clearer message than a fingerprint difference)
         "train": {k: v for k, v in dataclasses.asdict(cfg).items() if k not in RESUMABLE_FIELDS | {"seeds"}},
         "references": _references_id(references),
@@ -209,7 +190,7 @@ def build(members: Sequence[Member], params: dict[str, Any], references: list[Re
     # noise decay is scheduled over the budget: a checkpoint only fits a run with the same budget
     if agent_cfg.noise_decay:
         spec["train"]["steps"] = cfg.steps
-    return Setup(members, cfg, agent_cfg, references, trainer, device, spec)
+    return Setup(members, cfg, agent_cfg, sim, references, trainer, device, spec)
 
 
 # --------------------------------------------------------------------------------------- logging
@@ -301,11 +282,10 @@ def _resume(setup: Setup, checkpoint_dir: Path) -> checkpoint.TrainingState | No
 
 def train_members(
     members: Sequence[Member],
-    params: dict[str, Any],
+    p: TrainingParams,
     references: list[Reference] | None = None,
     checkpoint_dir: str | Path | None = None,
     live_dirs: Sequence[str | Path] | None = None,
-    source: str | Path = "params.yaml",
     progress: bool = True,
     stop_after: int | None = None,
 ) -> Outcome:
@@ -316,8 +296,8 @@ def train_members(
     run early, as a kill would (used by tests and benchmarks).
     """
     if references is None:
-        references = load_references(reference_files(train_config(params, source), params))
-    setup = build(members, params, references, source)
+        references = load_references(reference_files(p))
+    setup = build(members, p, references)
     members = setup.members
     if live_dirs is not None and len(live_dirs) != len(members):
         raise ValueError(f"{len(live_dirs)} dvclive directories for {len(members)} members")
@@ -412,15 +392,14 @@ def train_members(
 
 def train(
     case: str,
-    params: dict[str, Any],
+    p: TrainingParams,
     references: list[Reference] | None = None,
     checkpoint_dir: str | Path | None = None,
     live_dir: str | Path | None = None,
-    source: str | Path = "params.yaml",
     progress: bool = True,
     stop_after: int | None = None,
 ) -> Outcome:
     """Train ``train.seeds`` of ``case`` together (``train_members``); curves in ``live_dir/seed_<s>/``."""
-    members = case_members(case, train_config(params, source).seeds)
+    members = case_members(case, p.train.seeds)
     live_dirs = None if live_dir is None else [Path(live_dir) / f"seed_{m.seed}" for m in members]
-    return train_members(members, params, references, checkpoint_dir, live_dirs, source, progress, stop_after)
+    return train_members(members, p, references, checkpoint_dir, live_dirs, progress, stop_after)

@@ -1,24 +1,17 @@
-"""TD7Config mirrors conf/agent/td7.yaml; the paper variant sets the paper's values; bad keys fail."""
+"""conf/agent/td7.yaml is the original TD7; the paper variant sets the paper's values; bad keys fail."""
 
 from __future__ import annotations
 
-import dataclasses
-
 import pytest
-import yaml
 
 from pipeline.agent import TD7Config
-from pipeline.config import CONF_DIR, compose
+from pipeline.config import compose, shipped
 from pipeline.errors import ConfigError
+from tests.shipped import td7_config
 
 
-def test_dataclass_defaults_equal_the_conf_file():
-    conf = yaml.safe_load((CONF_DIR / "agent" / "td7.yaml").read_text())
-    assert conf == dataclasses.asdict(TD7Config())
-
-
-def test_defaults_are_the_original_td7():
-    c = TD7Config()
+def test_td7_yaml_is_the_original_td7():
+    c = td7_config()
     assert (c.batch_size, c.zs_dim, c.critic_hidden, c.lr, c.discount) == (256, 256, 256, 3e-4, 0.99)
     assert (c.target_update_interval, c.policy_update_interval, c.lap_alpha, c.lap_min_priority) == (250, 2, 0.4, 1.0)
     assert (c.exploration_noise, c.target_policy_noise, c.target_noise_clip, c.start_steps) == (0.1, 0.2, 0.5, 25_000)
@@ -37,4 +30,11 @@ def test_paper_variant_composes_the_papers_changes():
                                            ({"batch_size": 0}, "batch_size"), ({"lr": "fast"}, "lr")])
 def test_unknown_keys_and_bad_values_are_rejected(values, match):
     with pytest.raises(ConfigError, match=match):
+        TD7Config.from_dict({**shipped("agent"), **values})
+
+
+def test_a_missing_key_is_named():
+    values = shipped("agent")
+    del values["discount"]
+    with pytest.raises(ConfigError, match="missing configuration key 'agent.discount'"):
         TD7Config.from_dict(values)

@@ -8,11 +8,12 @@ import pytest
 import torch
 from gymnasium.vector import AutoresetMode
 
+from tests.shipped import td7_config
 from pipeline.agent import TD7, TD7Config, Trainer
 
 # Small networks for CI speed; 4 envs and 4-episode assessments so that one lucky start
 # (Pendulum's return depends strongly on the initial angle) cannot lock in a poor checkpoint.
-CFG = TD7Config(zs_dim=64, encoder_hidden=64, critic_hidden=64, actor_hidden=64, batch_size=64,
+CFG = td7_config(zs_dim=64, encoder_hidden=64, critic_hidden=64, actor_hidden=64, batch_size=64,
                 start_steps=1000, max_eps_early=4)
 
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import torch
 
+from tests.shipped import td7_config
 from pipeline.agent import TD7, TD7Config
 from pipeline.agent.td7 import lap_huber
 from tests.agent.members import member_networks, reference_networks, reference_of
@@ -18,7 +19,7 @@ OBS, ACT = 3, 2
 
 
 def _agent(seeds=(0,), n_groups=1, total_env_steps=None, **over) -> TD7:
-    return TD7(OBS, ACT, TD7Config(**{**SMALL, **over}), seeds=seeds, n_groups=n_groups, total_env_steps=total_env_steps)
+    return TD7(OBS, ACT, td7_config(**{**SMALL, **over}), seeds=seeds, n_groups=n_groups, total_env_steps=total_env_steps)
 
 
 def _transitions(rng: np.random.Generator, n: int, n_groups: int = 1, reward_scale: float = 1.0):
@@ -56,7 +57,7 @@ def test_every_member_updates_as_a_reference_td7_with_its_seed(seeds):
     # value ranges stay the reference's, update for update, across actor and target updates, with
     # members training at different times on their own data
     k = len(seeds)
-    agent = TD7(OBS, ACT, TD7Config(**GROUPED), seeds=seeds, n_groups=2, total_env_steps=400)
+    agent = TD7(OBS, ACT, td7_config(**GROUPED), seeds=seeds, n_groups=2, total_env_steps=400)
     refs = [reference_of(agent, m) for m in range(k)]
     rngs = [np.random.default_rng(100 + m) for m in range(k)]
     mask_rng = np.random.default_rng(0)
@@ -117,7 +118,7 @@ def _assert_same(a, b) -> None:
 
 
 def test_an_inactive_member_is_left_exactly_as_it_was():
-    agent = TD7(OBS, ACT, TD7Config(**GROUPED), seeds=[0, 1, 2], n_groups=2, total_env_steps=400)
+    agent = TD7(OBS, ACT, td7_config(**GROUPED), seeds=[0, 1, 2], n_groups=2, total_env_steps=400)
     rng = np.random.default_rng(0)
     _store(agent, [_transitions(rng, 30, n_groups=2) for _ in range(3)])
     for _ in range(7):
@@ -203,7 +204,7 @@ def test_a_member_starts_and_learns_as_its_seed_alone_does():
 
 
 def test_state_dict_roundtrip_continues_bit_for_bit_and_names_a_mismatch():
-    cfg = TD7Config(**GROUPED)
+    cfg = td7_config(**GROUPED)
     a = TD7(OBS, ACT, cfg, seeds=[0, 1], n_groups=2, total_env_steps=400)
     rng = np.random.default_rng(0)
     _store(a, [_transitions(rng, 30, n_groups=2) for _ in range(2)])
@@ -218,7 +219,7 @@ def test_state_dict_roundtrip_continues_bit_for_bit_and_names_a_mismatch():
     _assert_same(a.state_dict(), b.state_dict())
     with pytest.raises(ValueError, match=r"seeds \[0, 1\], this run \[0, 1, 2\]"):
         TD7(OBS, ACT, cfg, seeds=[0, 1, 2], n_groups=2, total_env_steps=400).load_state_dict(a.state_dict())
-    other = TD7Config(**{**GROUPED, "critic_hidden": 8})
+    other = td7_config(**{**GROUPED, "critic_hidden": 8})
     with pytest.raises(ValueError, match="critic_hidden"):
         TD7(OBS, ACT, other, seeds=[0, 1], n_groups=2, total_env_steps=400).load_state_dict(a.state_dict())
 
@@ -268,7 +269,7 @@ def test_per_group_replay_draws_batch_per_group_from_each_group():
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device on this machine")
 def test_runs_unchanged_on_cuda_and_matches_cpu():
-    cfg = TD7Config(**GROUPED)
+    cfg = td7_config(**GROUPED)
     rng = np.random.default_rng(0)
     data = [_transitions(rng, 30, n_groups=2) for _ in range(3)]
     runs = []

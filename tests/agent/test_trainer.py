@@ -11,6 +11,7 @@ import pytest
 import torch
 from gymnasium.vector import AutoresetMode
 
+from tests.shipped import td7_config
 from pipeline.agent import Checkpointed, EpisodeEnd, TD7, TD7Config, Trained, Trainer
 from tests.agent.reference_td7 import ReferenceTD7
 
@@ -65,7 +66,7 @@ def _returns(events):
 
 
 def test_time_limit_ends_are_stored_not_done_with_the_final_observation():
-    trainer = _trainer(TD7Config(**SMALL, start_steps=1000), make_env=lambda: _pendulum(n=2, limit=5))
+    trainer = _trainer(td7_config(**SMALL, start_steps=1000), make_env=lambda: _pendulum(n=2, limit=5))
     episodes = []
     trainer.run(12, lambda e: episodes.append(e) if isinstance(e, EpisodeEnd) else None)
     rb = trainer.agent.replay
@@ -83,7 +84,7 @@ def test_time_limit_ends_are_stored_not_done_with_the_final_observation():
 
 
 def test_terminal_transitions_and_groups_come_from_each_episodes_reset_info():
-    cfg = TD7Config(**SMALL, start_steps=1000, per_group_replay=True, group_capacity=20)
+    cfg = td7_config(**SMALL, start_steps=1000, per_group_replay=True, group_capacity=20)
     trainer = _trainer(cfg, make_env=lambda: _vec(lambda i: Countdown(3, env_id=i), 2), n_groups=2)
     events = []
     trainer.run(6, events.append)
@@ -99,7 +100,7 @@ def test_terminal_transitions_and_groups_come_from_each_episodes_reset_info():
 
 
 def test_training_starts_after_start_steps_and_emits_checkpoints():
-    trainer = _trainer(TD7Config(**SMALL, start_steps=40), make_env=lambda: _pendulum(n=2, limit=20))
+    trainer = _trainer(td7_config(**SMALL, start_steps=40), make_env=lambda: _pendulum(n=2, limit=20))
     events = []
     trainer.run(60, events.append)
     trained = [e for e in events if isinstance(e, Trained)]
@@ -109,21 +110,21 @@ def test_training_starts_after_start_steps_and_emits_checkpoints():
 
 
 def test_without_checkpoints_updates_follow_updates_per_transition():
-    cfg = TD7Config(**SMALL, start_steps=20, use_checkpoints=False, updates_per_transition=0.125)
+    cfg = td7_config(**SMALL, start_steps=20, use_checkpoints=False, updates_per_transition=0.125)
     trainer = _trainer(cfg, make_env=lambda: _pendulum(n=4, limit=20))
     trainer.run(25)
     assert trainer.agent.training_steps[0] == (100 - 20) // 8
 
 
 def test_callback_returning_true_stops_the_run():
-    trainer = _trainer(TD7Config(**SMALL, start_steps=1000), make_env=lambda: _pendulum(n=1, limit=5))
+    trainer = _trainer(td7_config(**SMALL, start_steps=1000), make_env=lambda: _pendulum(n=1, limit=5))
     assert trainer.run(100, lambda e: isinstance(e, EpisodeEnd)) == 5 and trainer.env_steps == 5
 
 
 def test_checkpoints_and_bursts_are_the_reference_td7s():
     # one env: the transitions since a burst are the assessed episodes' lengths, as in the reference;
     # assessments of up to 2 episodes, then of 3 after 60 updates (the best minimum return × 0.9)
-    cfg = TD7Config(**SMALL, start_steps=0, max_eps_early=2, max_eps_late=3, steps_before_checkpointing=60)
+    cfg = td7_config(**SMALL, start_steps=0, max_eps_early=2, max_eps_late=3, steps_before_checkpointing=60)
     trainer = _trainer(cfg, make_env=lambda: _pendulum(n=1, limit=5))
     events = []
     trainer.run(250, events.append)
@@ -152,7 +153,7 @@ def test_checkpoints_and_bursts_are_the_reference_td7s():
 
 
 def _final_weights(first: int | None, total: int, noise_type: str, seeds=(3, 5)) -> tuple[torch.Tensor, list]:
-    cfg = TD7Config(**SMALL, start_steps=30, noise_type=noise_type)
+    cfg = td7_config(**SMALL, start_steps=30, noise_type=noise_type)
     trainer = _trainer(cfg, seeds)
     if first is not None:
         trainer.run(first)
@@ -176,14 +177,14 @@ def test_resume_from_state_dict_ends_with_bitwise_identical_weights(noise_type):
 
 
 def test_a_state_of_another_seed_list_is_refused():
-    cfg = TD7Config(**SMALL)
+    cfg = td7_config(**SMALL)
     state = _trainer(cfg, seeds=[0, 1]).state_dict()
     with pytest.raises(ValueError, match=r"seeds \[0, 1\].*\[0, 1, 2\]"):
         _trainer(cfg, seeds=[0, 1, 2]).load_state_dict(state)
 
 
 def test_rejects_envs_that_do_not_fit():
-    cfg = TD7Config(**SMALL)
+    cfg = td7_config(**SMALL)
     with pytest.raises(ValueError, match="SAME_STEP"):
         Trainer([gym.make_vec("Pendulum-v1", num_envs=1, vectorization_mode="sync")], TD7(3, 1, cfg), seeds=[0])
     with pytest.raises(ValueError, match="one env and one seed per member"):
@@ -193,7 +194,7 @@ def test_rejects_envs_that_do_not_fit():
 
 
 def test_paper_switches_together_train_end_to_end():
-    cfg = TD7Config(**{**SMALL, "batch_size": 1}, start_steps=16, per_group_replay=True, group_capacity=50,
+    cfg = td7_config(**{**SMALL, "batch_size": 1}, start_steps=16, per_group_replay=True, group_capacity=50,
                     batch_per_group=8, noise_type="pink", noise_decay=True, weight_decay=1e-7,
                     updates_per_transition=0.25)
     agent = TD7(1, 1, cfg, seeds=[0, 1], n_groups=2, total_env_steps=80)
@@ -207,7 +208,7 @@ def test_paper_switches_together_train_end_to_end():
 
 def test_each_member_trains_as_its_seed_alone_even_when_their_bursts_differ():
     # assessments of up to 3 episodes that end early on a worse return: members train at different times
-    cfg = TD7Config(**SMALL, start_steps=20, max_eps_early=3)
+    cfg = td7_config(**SMALL, start_steps=20, max_eps_early=3)
     seeds = [1, 2, 6]
     batch = _trainer(cfg, seeds, make_env=lambda: _pendulum(1, 10))
     ev_batch = []
@@ -227,7 +228,7 @@ def test_each_member_trains_as_its_seed_alone_even_when_their_bursts_differ():
 
 
 def test_members_have_their_own_seeds_and_counters():
-    trainer = _trainer(TD7Config(**SMALL, start_steps=30), seeds=[0, 1])
+    trainer = _trainer(td7_config(**SMALL, start_steps=30), seeds=[0, 1])
     events = []
     trainer.run(80, events.append)
     ends = [[e.episode_return for e in events if isinstance(e, EpisodeEnd) and e.member == k] for k in (0, 1)]
@@ -249,7 +250,7 @@ class ConstantTeacher:
 
 
 def test_a_teacher_acts_in_the_warm_up_and_labels_every_transition():
-    cfg = TD7Config(**SMALL, start_steps=8, demo_noise=0.0, bc_weight=1.0, updates_per_transition=0.0)
+    cfg = td7_config(**SMALL, start_steps=8, demo_noise=0.0, bc_weight=1.0, updates_per_transition=0.0)
     envs = [_pendulum()]
     teacher = ConstantTeacher(0.5)
     trainer = Trainer(envs, TD7(3, 1, cfg, seeds=(0,)), seeds=(0,), teachers=[teacher])
@@ -264,7 +265,7 @@ def test_a_teacher_acts_in_the_warm_up_and_labels_every_transition():
 
 def test_behaviour_cloning_pulls_the_actor_to_the_teacher_and_its_weight_anneals():
     def final_action(bc_weight):
-        cfg = TD7Config(**SMALL, lr=1e-3, start_steps=50, bc_weight=bc_weight, bc_anneal_steps=0, updates_per_transition=1.0,
+        cfg = td7_config(**SMALL, lr=1e-3, start_steps=50, bc_weight=bc_weight, bc_anneal_steps=0, updates_per_transition=1.0,
                         use_checkpoints=False)
         trainer = Trainer([_pendulum()], TD7(3, 1, cfg, seeds=(0,)), seeds=(0,),
                           teachers=[ConstantTeacher(-0.8)] if bc_weight else None)
@@ -272,7 +273,7 @@ def test_behaviour_cloning_pulls_the_actor_to_the_teacher_and_its_weight_anneals
         obs = np.random.default_rng(0).normal(size=(1, 64, 3))
         return float(trainer.agent.act(obs).mean())
     assert abs(final_action(50.0) + 0.8) < 0.1 < abs(final_action(0.0) + 0.8)
-    agent = TD7(3, 1, TD7Config(**SMALL, bc_weight=2.0, bc_anneal_steps=100, bc_floor=0.25), seeds=(0, 1))
+    agent = TD7(3, 1, td7_config(**SMALL, bc_weight=2.0, bc_anneal_steps=100, bc_floor=0.25), seeds=(0, 1))
     agent.env_steps[:] = [0, 50]
     np.testing.assert_allclose(agent.bc_lambda, [2.0, 1.25])
     agent.env_steps[:] = [100, 1000]
@@ -281,4 +282,4 @@ def test_behaviour_cloning_pulls_the_actor_to_the_teacher_and_its_weight_anneals
 
 def test_cloning_a_teacher_needs_one():
     with pytest.raises(ValueError, match="needs teachers"):
-        Trainer([_pendulum()], TD7(3, 1, TD7Config(**SMALL, bc_weight=1.0), seeds=(0,)), seeds=(0,))
+        Trainer([_pendulum()], TD7(3, 1, td7_config(**SMALL, bc_weight=1.0), seeds=(0,)), seeds=(0,))

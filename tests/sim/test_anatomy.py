@@ -7,7 +7,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from pipeline.arm import JOINTS
-from pipeline.body import D_NOMINAL, I_NOMINAL, K_NOMINAL, AnatomyConfig
+from pipeline.body import AnatomyConfig
+from tests.shipped import D_NOMINAL, I_NOMINAL, K_NOMINAL
 from pipeline.sim.anatomy import (
     JointDynamics,
     continuous_system,

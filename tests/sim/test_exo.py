@@ -6,13 +6,12 @@ import functools
 
 import numpy as np
 import pytest
-import yaml
 
 from pipeline.arm import ELBOW_CENTRE_ZERO, JOINTS, SHOULDER_CENTRE, WRIST_CENTRE_ZERO, segment_rotations
-from pipeline.config import CONF_DIR, compose
+from pipeline.config import from_conf
 from pipeline.sim.exo import CableConfig, CableExo, ExoLayoutConfig, torques
 from pipeline.sim.kinematics import forward_kinematics, joint_positions
-from pipeline.sim.physics import physics_config
+from tests.shipped import HAND_LENGTH
 
 SAA, EFE = JOINTS.index("SAA"), JOINTS.index("EFE")
 LOW = np.radians([-30, -60, -60, 0, -60, -30, -20])
@@ -25,15 +24,20 @@ def _poses(n: int, seed: int = 0) -> np.ndarray:
 
 def _hand_layout() -> ExoLayoutConfig:
     """The paper's layout plus a forearm → hand cable, to exercise every joint."""
-    cables = ExoLayoutConfig().cables + [
-        CableConfig("wrist", "forearm", [0.06, -0.475, 0.5], "hand", [0.04, -0.47, 0.36], 10.0)
+    cables = _layout("paper").cables + [
+        CableConfig("wrist", "forearm", [0.06, -0.475, 0.5], "hand", [0.04, -0.47, 0.36], 10.0, [])
     ]
     return ExoLayoutConfig("paper_hand", cables)
 
 
 @functools.cache
 def _layout(name: str) -> ExoLayoutConfig:
-    return physics_config({"exo": yaml.safe_load((CONF_DIR / "sim" / "exo" / f"{name}.yaml").read_text())}).exo
+    """The layout of conf/sim/exo/<name>.yaml (the Hydra option sim/exo=<name>)."""
+    return from_conf(ExoLayoutConfig, "sim.exo", [f"sim/exo={name}"])
+
+
+def _exo(layout: ExoLayoutConfig | None = None) -> CableExo:
+    return CableExo(layout or _layout("paper"), HAND_LENGTH)
 
 
 def _paper_plus() -> ExoLayoutConfig:
@@ -47,12 +51,12 @@ def _lengths(exo: CableExo, q: np.ndarray, shifts=None) -> np.ndarray:
 
 
 @pytest.mark.parametrize(
-    "layout", [ExoLayoutConfig(), _hand_layout(), _paper_plus(), _layout("cuff")],
+    "layout", [_layout("paper"), _hand_layout(), _paper_plus(), _layout("cuff")],
     ids=["paper", "with_hand_cable", "paper_plus_guides", "forearm_cuff"],
 )
 def test_torque_matrix_is_the_virtual_work_of_the_cable_tension(layout):
     """τ_j = −F·∂L/∂q_j: an independent check of axes, centres, force direction (pull), distal sums, guides."""
-    exo = CableExo(layout)
+    exo = _exo(layout)
     q = _poses(16)
     shifts = np.random.default_rng(1).uniform(-0.02, 0.02, size=(16, exo.n_cables, 3))
     m = exo.torque_matrix(q, shifts)
@@ -69,7 +73,7 @@ def test_cables_on_the_forearm_cuff_exert_no_pronation_torque_but_still_flex_and
     fps = JOINTS.index("FPS")
     q = _poses(40)
     shifts = np.random.default_rng(3).uniform(0.0, 0.025, size=(40, 7, 3))
-    cuff, plain = CableExo(_layout("cuff")), CableExo(_paper_plus())
+    cuff, plain = _exo(_layout("cuff")), _exo(_paper_plus())
     elbow = [cuff.names.index("elbow_front"), cuff.names.index("elbow_back")]
     assert np.abs(cuff.torque_matrix(q, shifts)[:, fps][:, elbow]).max() < 1e-12
     assert np.abs(plain.torque_matrix(q, shifts)[:, fps][:, elbow]).max() > 1e-3  # on the forearm they twist it
@@ -82,7 +86,7 @@ def test_cables_on_the_forearm_cuff_exert_no_pronation_torque_but_still_flex_and
 
 
 def test_elbow_cables_give_no_shoulder_torque_at_any_pose():
-    exo = CableExo()
+    exo = _exo()
     m = exo.torque_matrix(_poses(50))
     elbow = [exo.names.index("elbow_front"), exo.names.index("elbow_back")]
     assert np.abs(m[:, :3][:, :, elbow]).max() < 1e-12
@@ -91,7 +95,7 @@ def test_elbow_cables_give_no_shoulder_torque_at_any_pose():
 
 def test_elbow_lever_is_about_the_elbow_joint_centre():
     """At rest the front elbow cable's attachment is 0.234 m from the elbow centre (not a CoM 0.72 m away)."""
-    exo = CableExo()
+    exo = _exo()
     k = exo.names.index("elbow_front")
     p1, p2 = exo.cable_points(np.zeros((1, 7)))
     r = p2[0, k] - ELBOW_CENTRE_ZERO
@@ -108,7 +112,7 @@ def test_paper_layout_drives_saa_essentially_one_way_at_rest():
     """With pull-only straight cables the four torso cables adduct (+SAA, pipeline.arm signs) and the
     top cable abducts only weakly: the one-sided SAA of docs/model.md §3 (the authors' 'negative' is the opposite sign
     convention, abduction +)."""
-    exo = CableExo()
+    exo = _exo()
     saa = exo.torque_matrix(np.zeros((1, 7)))[0, SAA] * exo.f_max  # N·m at F_max
     torso = [k for k, c in enumerate(exo.layout.cables) if c.anchor_body == "torso" and c.name != "shoulder_top"]
     assert len(torso) == 4 and np.all(saa[torso] > 6.0)
@@ -117,7 +121,7 @@ def test_paper_layout_drives_saa_essentially_one_way_at_rest():
 
 
 def test_cable_lengths_are_path_lengths():
-    exo = CableExo(_paper_plus())
+    exo = _exo(_paper_plus())
     q = _poses(5)
     np.testing.assert_allclose(exo.cable_lengths(q), _lengths(exo, q), atol=1e-15)
     p1, p2 = exo.cable_points(q)
@@ -131,8 +135,8 @@ def test_cable_lengths_are_path_lengths():
 def test_guided_back_elbow_cable_extends_at_every_flexion_while_the_straight_one_reverses():
     q = np.zeros((17, 7))
     q[:, EFE] = np.radians(np.linspace(-10, 150, 17))
-    straight = CableExo().torque_matrix(q)[:, EFE, 1]
-    guided = CableExo(_paper_plus()).torque_matrix(q)[:, EFE, 1]
+    straight = _exo().torque_matrix(q)[:, EFE, 1]
+    guided = _exo(_paper_plus()).torque_matrix(q)[:, EFE, 1]
     assert np.all(guided < 0)
     assert straight[0] < 0 < straight[-1]
     crossing = np.degrees(np.interp(0.0, straight, q[:, EFE]))
@@ -140,15 +144,14 @@ def test_guided_back_elbow_cable_extends_at_every_flexion_while_the_straight_one
 
 
 def test_paper_plus_layout_can_push_saa_both_ways():
-    assert physics_config(compose(["sim/exo=paper_plus"])["sim"]).exo == _paper_plus()  # the Hydra option
-    exo = CableExo(_paper_plus())
+    exo = _exo(_paper_plus())
     saa = exo.torque_matrix(np.zeros((1, 7)))[0, SAA] * exo.f_max
     assert exo.n_cables == 7
     assert saa.min() < -5.0 and saa.max() > 5.0
 
 
 def test_torques_are_linear_in_force_and_scaled_by_precision():
-    exo = CableExo()
+    exo = _exo()
     m = exo.torque_matrix(_poses(4))
     f = np.random.default_rng(2).uniform(0, 1, (4, 7)) * exo.f_max
     prec = np.full(7, 1.03)
@@ -163,7 +166,7 @@ def test_forward_kinematics_matches_pipeline_arm_rotations_and_joint_centres():
     r_tu, r_tf = segment_rotations(q)
     np.testing.assert_allclose(pose.rotation[:, 1], r_tu.as_matrix(), atol=1e-12)
     np.testing.assert_allclose(pose.rotation[:, 2], r_tf.as_matrix(), atol=1e-12)
-    centres = joint_positions(np.zeros(7))[0]
+    centres = joint_positions(np.zeros(7), HAND_LENGTH)[0]
     np.testing.assert_allclose(centres[:3], [SHOULDER_CENTRE, ELBOW_CENTRE_ZERO, WRIST_CENTRE_ZERO], atol=1e-12)
     np.testing.assert_allclose(np.linalg.norm(pose.axis, axis=-1), 1.0)
 
@@ -173,7 +176,7 @@ def test_joint_signs_move_the_arm_as_anatomy_says():
         q = np.zeros(7)
         for name, deg in angles.items():
             q[JOINTS.index(name)] = np.radians(deg)
-        return joint_positions(q)[0, 2] - WRIST_CENTRE_ZERO
+        return joint_positions(q, HAND_LENGTH)[0, 2] - WRIST_CENTRE_ZERO
 
     assert wrist(SFE=30)[0] > 0.1  # flexion lifts the arm forwards
     assert wrist(SAA=-30)[1] < -0.1  # abduction lifts it sideways, away from the body
@@ -182,7 +185,7 @@ def test_joint_signs_move_the_arm_as_anatomy_says():
 
 
 def test_shifts_move_attachments_with_their_body():
-    exo = CableExo()
+    exo = _exo()
     q = _poses(3)
     shifts = np.zeros((exo.n_cables, 3))
     shifts[0] = [0.01, -0.02, 0.005]
@@ -193,17 +196,15 @@ def test_shifts_move_attachments_with_their_body():
     np.testing.assert_allclose(p2b[:, 0] - p2a[:, 0], forward_kinematics(q).rotation[:, 2] @ shifts[0], atol=1e-15)
 
 
-def test_layout_yaml_equals_typed_defaults_and_bad_layouts_are_rejected():
-    paper = yaml.safe_load((CONF_DIR / "sim" / "exo" / "paper.yaml").read_text())
-    assert physics_config({"exo": paper}).exo == ExoLayoutConfig()
+def test_bad_layouts_are_rejected():
     with pytest.raises(ValueError, match="elbow"):
-        CableExo(ExoLayoutConfig("bad", [CableConfig("x", "torso", [0, 0, 1], "elbow", [0, 0, 0.5])]))
+        _exo(ExoLayoutConfig("bad", [CableConfig("x", "torso", [0, 0, 1], "elbow", [0, 0, 0.5], 40.0, [])]))
     with pytest.raises(ValueError, match="same body"):
-        CableExo(ExoLayoutConfig("bad", [CableConfig("x", "torso", [0, 0, 1], "torso", [0, 0, 0.5])]))
+        _exo(ExoLayoutConfig("bad", [CableConfig("x", "torso", [0, 0, 1], "torso", [0, 0, 0.5], 40.0, [])]))
 
 
 def test_evaluate_returns_what_the_separate_calls_return():
-    exo = CableExo()
+    exo = _exo()
     q = _poses(8)
     shifts = np.random.default_rng(4).uniform(-0.02, 0.02, size=(8, exo.n_cables, 3))
     geo = exo.evaluate(q, shifts)
@@ -248,12 +249,12 @@ def _reference_geometry(exo: CableExo, q: np.ndarray, shifts: np.ndarray):
 
 
 @pytest.mark.parametrize(
-    "layout", [ExoLayoutConfig(), _hand_layout(), _paper_plus(), _layout("cuff")],
+    "layout", [_layout("paper"), _hand_layout(), _paper_plus(), _layout("cuff")],
     ids=["paper", "with_hand_cable", "paper_plus_guides", "forearm_cuff"],
 )
 @pytest.mark.parametrize("n", [1, 2, 9, 40])  # np.matmul below 9 poses, broadcasting above
 def test_fast_geometry_equals_the_plain_formulas(layout, n):
-    exo = CableExo(layout)
+    exo = _exo(layout)
     rng = np.random.default_rng(n)
     q = rng.uniform(-np.pi, np.pi, size=(n, 7))
     shifts = rng.uniform(-0.025, 0.025, size=(n, exo.n_cables, 3))
@@ -269,7 +270,7 @@ def test_fast_geometry_equals_the_plain_formulas(layout, n):
 
 
 def test_returned_geometry_is_not_overwritten_by_the_next_call():
-    exo = CableExo()
+    exo = _exo()
     q = _poses(2)
     geo = exo.evaluate(q)
     kept = [geo.matrix.copy(), geo.anchors.copy(), geo.attachments.copy(), geo.joints.copy()]

@@ -14,8 +14,8 @@ from pipeline.sim.kinematics import forward_kinematics
 from pipeline.sim.physics import PhysicsConfig
 from pipeline.sim.randomisation import RandomisationConfig, patient_ranges, sample_episode_params
 from pipeline.sim.references import load_references, make_reference_parquet
+from tests.shipped import MAX_TREMOR_TORQUE
 from pipeline.sim.tremor import (
-    MAX_TREMOR_TORQUE,
     WRIST_SCHEMA,
     PatientSpread,
     TremorConfig,

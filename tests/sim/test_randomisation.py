@@ -9,7 +9,7 @@ import pytest
 
 from pipeline.config import compose
 from pipeline.errors import ConfigError
-from pipeline.body import D_NOMINAL, I_NOMINAL, K_NOMINAL
+from tests.shipped import D_NOMINAL, I_NOMINAL, K_NOMINAL
 from pipeline.sim.exo import ExoLayoutConfig
 from pipeline.sim.physics import PhysicsConfig, load_physics, physics_config
 from pipeline.sim.randomisation import RandomisationConfig, RandomisationRanges, sample_episode_params

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pipeline.sim.reward_paper import TERMS, PaperReward as Reward, PaperRewardConfig as RewardConfig
-from pipeline.sim.tremor import MAX_TREMOR_TORQUE
+from tests.shipped import MAX_TREMOR_TORQUE
 
 F_MAX = np.array([20.0, 20.0, 40.0, 40.0, 40.0, 40.0, 40.0])
 EFE = np.array([False, False, False, True, False, False, False])
@@ -138,7 +138,7 @@ def test_drift_is_bounded_and_penalises_a_constant_bias_more_than_a_zero_mean_to
 
 
 def _stiffness():
-    from pipeline.body import K_NOMINAL
+    from tests.shipped import K_NOMINAL
 
     return K_NOMINAL
 

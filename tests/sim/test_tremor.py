@@ -8,7 +8,8 @@ from scipy.signal import periodogram
 
 from pipeline.arm import JOINTS
 from pipeline.sim.randomisation import RandomisationConfig, sample_episode_params
-from pipeline.sim.tremor import MAX_TREMOR_TORQUE, TremorConfig, TremorGenerator, TremorParams, axis_mask
+from tests.shipped import MAX_TREMOR_TORQUE
+from pipeline.sim.tremor import TremorConfig, TremorGenerator, TremorParams, axis_mask
 
 DT = 0.025
 

@@ -264,7 +264,7 @@ def test_returned_data_is_new_every_step_and_never_modified_later(refs, mode):
 
 
 def test_slow_torque_block_is_the_low_passed_past_exo_torque(refs):
-    from pipeline.body import K_NOMINAL
+    from tests.shipped import K_NOMINAL
 
     for mode in ("paper", "sensor"):
         env = _env(refs, n=2, mode=mode, reward={"form": "paper"})  # the paper form's drift term reads the block

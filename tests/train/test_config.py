@@ -1,26 +1,27 @@
-"""conf/train/default.yaml and TrainConfig agree; unknown keys are rejected; train.subjects auto resolves per patient."""
-
-import dataclasses
+"""The train section is typed once with the sections a run reads; unknown keys are rejected; train.subjects auto resolves per patient."""
 
 import pandas as pd
 import pytest
-import yaml
 
-from pipeline.config import CONF_DIR, compose, typed
+from pipeline.config import compose, typed
 from pipeline.errors import ConfigError, DataError
 from pipeline.sim.references import ANGLE_COLUMNS, KEY_COLUMNS, make_reference_parquet
-from pipeline.train.config import TrainConfig, reference_files, training_subjects
-from pipeline.train.run import train_config
-
-
-def test_default_yaml_equals_dataclass_defaults():
-    values = yaml.safe_load((CONF_DIR / "train" / "default.yaml").read_text())
-    assert values == dataclasses.asdict(TrainConfig())
+from pipeline.train.config import TrainConfig, reference_files, train_config, training_params, training_subjects
 
 
 def test_unknown_train_key_is_rejected_with_its_name():
     with pytest.raises(ConfigError, match="stepz"):
         typed(TrainConfig, {"stepz": 10}, "params.yaml", "train")
+
+
+def test_training_params_type_every_section_a_run_reads():
+    p = training_params(compose(["agent=td7"]), "x.yaml")
+    assert p.agent.zs_dim == 256 and p.sim.env.tremor_axes == "EFE" and p.train.seeds == [0, 1, 2]
+    assert p.data_subjects == compose()["data"]["subjects"] and p.source == "x.yaml"
+    params = compose()
+    del params["sim"]["env"]["reward"]["relative"]["w_drift"]
+    with pytest.raises(ConfigError, match="x.yaml: missing configuration key 'sim.env.reward.relative.w_drift'"):
+        training_params(params, "x.yaml")
 
 
 def test_experiment_paper_is_the_papers_budget():
@@ -52,26 +53,26 @@ def test_auto_subjects_resolve_per_patient(tmp_path, patient, data, expected):
     _patient_tables(tmp_path)
     tremor = {"source": "patient", "patient": patient} if patient else {}
     params = _subjects_params(tmp_path, "auto", data, tremor)
-    cfg = train_config(params)
-    assert training_subjects(cfg, params, tmp_path.parent) == expected
-    assert reference_files(cfg, params) == [tmp_path / f"{s}.parquet" for s in expected]
+    p = training_params(params)
+    assert training_subjects(p, tmp_path.parent) == expected
+    assert reference_files(p) == [tmp_path / f"{s}.parquet" for s in expected]
 
 
 def test_listed_subjects_are_taken_as_they_are(tmp_path):
     params = _subjects_params(tmp_path, [], ["a", "b"])
-    assert training_subjects(train_config(params), params) == ["a", "b"]
+    assert training_subjects(training_params(params)) == ["a", "b"]
     params = _subjects_params(tmp_path, ["b"], ["a", "b"])
-    assert training_subjects(train_config(params), params) == ["b"]
+    assert training_subjects(training_params(params)) == ["b"]
 
 
 def test_auto_subjects_without_a_fallback_or_the_patients_table_are_refused(tmp_path):
     _patient_tables(tmp_path)
     params = _subjects_params(tmp_path, "auto", ["wrist"], {"source": "patient", "patient": "wrist"})
     with pytest.raises(ConfigError, match="wrist has no references and none of train.fallback_subjects"):
-        training_subjects(train_config(params), params)
+        training_subjects(training_params(params))
     params = _subjects_params(tmp_path, "auto", ["nobody"], {"source": "patient", "patient": "nobody"})
     with pytest.raises(DataError, match="nobody.parquet: reference file not found"):
-        training_subjects(train_config(params), params)
+        training_subjects(training_params(params))
 
 
 @pytest.mark.parametrize("subjects", ["virtual_01", 3, [1, 2]])

@@ -7,6 +7,7 @@ import sys
 import numpy as np
 import torch
 
+from tests.shipped import td7_config
 from pipeline.agent import TD7, TD7Config
 from pipeline.train.export import Controller, load_meta, save
 
@@ -15,7 +16,7 @@ F_MAX = np.array([20.0, 20.0, 40.0, 40.0, 30.0, 30.0, 10.0])
 
 
 def _controller(seed=0):
-    agent = TD7(OBS, ACT, TD7Config(zs_dim=8, encoder_hidden=8, critic_hidden=8, actor_hidden=8), seeds=[seed])
+    agent = TD7(OBS, ACT, td7_config(zs_dim=8, encoder_hidden=8, critic_hidden=8, actor_hidden=8), seeds=[seed])
     m = agent.export_modules(0)
     return agent, Controller(m["encoder"], m["actor"], F_MAX)
 
