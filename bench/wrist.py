@@ -46,11 +46,11 @@ import numpy as np
 import yaml
 
 from pipeline.body import D_NOMINAL, I_NOMINAL, K_NOMINAL
-from pipeline.config import PARAMS_FILE, load_typed
+from pipeline.config import PARAMS_FILE, from_conf, load_typed
 from pipeline.imu import virtual_subject as vs
 from pipeline.imu import virtual_wrist as vw
 from pipeline.imu.formats import MOVEMENTS, SUBJECT_FILE, load_subject
-from pipeline.imu.ingest import ingest_subject
+from pipeline.imu.ingest import IngestConfig, ingest_subject
 from pipeline.sim.references import load_references, make_reference_parquet
 from pipeline.sim.vector_env import make_vector_env
 from pipeline.sim.wrist_rate import free_arm_sensor
@@ -83,7 +83,7 @@ def subject_recordings(raw_dir: Path) -> list[WristRecording]:
     """Every recording of the subject in ``raw_dir`` (any task), read as the tremor stage reads it."""
     spec = load_subject(raw_dir)
     segment = tremor_paths(spec.segments).distal
-    table, meta = ingest_subject(raw_dir)
+    table, meta = ingest_subject(raw_dir, from_conf(IngestConfig, "ingest"))
     return wrist_recordings(table, meta, segment, {spec.recording_name(p): p for p in spec.recordings()}, raw_dir)
 
 

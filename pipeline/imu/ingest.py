@@ -13,7 +13,7 @@ other tasks by name, each by take. Metadata: subject, sample_rate_hz (the table'
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -47,11 +47,11 @@ TRUTH_LAYOUT = ImportDescription(exact_header=True)
 
 @dataclass
 class IngestConfig:
-    """The ``ingest`` section of params.yaml (defaults = conf/ingest/default.yaml)."""
+    """The ``ingest`` section of params.yaml (values: conf/ingest/default.yaml)."""
 
-    target_rate_hz: float | None = None  # resample every subject to this rate; None keeps its own rate
-    antialias: bool = True  # zero-phase low-pass at 0.8 × the new Nyquist before downsampling
-    validation: ValidationConfig = field(default_factory=ValidationConfig)
+    target_rate_hz: float | None  # resample every subject to this rate, Hz; None keeps its own rate
+    antialias: bool  # zero-phase low-pass at 0.8 × the new Nyquist before downsampling
+    validation: ValidationConfig
 
 
 def imu_columns(segment: str, quantity: str) -> list[str]:
@@ -171,9 +171,8 @@ def output_rate(spec: SubjectSpec, rates: list[float], cfg: IngestConfig) -> flo
     return float(cfg.target_rate_hz or spec.sample_rate_hz or min(rates))
 
 
-def ingest_subject(directory: str | Path, cfg: IngestConfig | None = None) -> tuple[pd.DataFrame, dict[str, Any]]:
+def ingest_subject(directory: str | Path, cfg: IngestConfig) -> tuple[pd.DataFrame, dict[str, Any]]:
     """Validate and convert every recording of the subject in ``directory``: (table, metadata)."""
-    cfg = cfg or IngestConfig()
     directory = Path(directory)
     if not directory.is_dir():
         raise DataError(directory, "subject directory not found")

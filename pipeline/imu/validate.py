@@ -17,7 +17,7 @@ flat-topped run at a column's extreme), gravity magnitude at rest, and gyro unit
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -32,37 +32,45 @@ DEG = np.pi / 180.0
 
 @dataclass
 class SaturationConfig:
-    min_run: int = 4  # consecutive identical samples at a column's max or min: flat-topped at a rail
-    range_fraction: float = 0.999  # |value| >= fraction · declared range (acc_range/gyr_range): saturated
+    """``ingest.validation.saturation``: when a column is clipped at a rail (values in SI units)."""
+
+    min_run: int  # consecutive identical samples at a column's max or min: flat-topped at a rail
+    range_fraction: float  # |value| >= fraction · declared range (acc_range/gyr_range): saturated
     # Rails are full-scale ranges, never below these (±2 g, ±125 °/s are the smallest in use); a
-    # quantised smooth peak below them that repeats a value is not a rail. SI units.
-    min_acc_rail_m_s2: float = 19.0
-    min_gyr_rail_rad_s: float = 2.0
+    # quantised smooth peak below them that repeats a value is not a rail.
+    min_acc_rail_m_s2: float  # m/s²
+    min_gyr_rail_rad_s: float  # rad/s
 
 
 @dataclass
 class RestConfig:
-    gyro_threshold_rad_s: float = 0.15  # samples turning slower than this count as rest
-    min_rest_s: float = 0.5  # with less rest than this, the whole recording's median |a| is used
-    acc_tolerance_m_s2: float = 1.0  # allowed |median |a| at rest − 9.81|
+    """``ingest.validation.rest``: gravity's magnitude at rest."""
+
+    gyro_threshold_rad_s: float  # samples turning slower than this count as rest, rad/s
+    min_rest_s: float  # with less rest than this, the whole recording's median |a| is used, s
+    acc_tolerance_m_s2: float  # allowed |median |a| at rest − 9.81|, m/s²
 
 
 @dataclass
 class GyroUnitsConfig:
-    max_rate_rad_s: float = 35.0  # 99.9th percentile of |ω| above this: not a human arm (2000 °/s)
-    lowpass_hz: float = 2.0  # low-pass of acc and gyro before comparing their rotation paths
-    min_path_deg: float = 10.0  # less rotation than this (either path): too little to tell
-    ratio_limit: float = 7.6  # gyro path / gravity path beyond this (or below 1/this): wrong unit; √57.3
+    """``ingest.validation.gyro_units``: the gyro's declared unit (module docstring)."""
+
+    max_rate_rad_s: float  # 99.9th percentile of |ω| above this: not a human arm (2000 °/s), rad/s
+    lowpass_hz: float  # low-pass of acc and gyro before comparing their rotation paths, Hz
+    min_path_deg: float  # less rotation than this (either path): too little to tell, deg
+    ratio_limit: float  # gyro path / gravity path beyond this (or below 1/this): wrong unit; √57.3
 
 
 @dataclass
 class ValidationConfig:
-    max_gap_s: float = 0.1  # longest allowed interval between two samples
-    rate_tolerance: float = 0.05  # relative difference of measured (median) and declared rate
-    min_samples: int = 20
-    saturation: SaturationConfig = field(default_factory=SaturationConfig)
-    rest: RestConfig = field(default_factory=RestConfig)
-    gyro_units: GyroUnitsConfig = field(default_factory=GyroUnitsConfig)
+    """``ingest.validation``: the checks of one raw recording."""
+
+    max_gap_s: float  # longest allowed interval between two samples, s
+    rate_tolerance: float  # relative difference of measured (median) and declared rate
+    min_samples: int  # shortest accepted recording, samples
+    saturation: SaturationConfig
+    rest: RestConfig
+    gyro_units: GyroUnitsConfig
 
 
 # --- time --------------------------------------------------------------------------------------

@@ -7,11 +7,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from pipeline.config import from_conf
 from pipeline.errors import DataError
 from pipeline.imu import endrei
 from pipeline.imu.formats import TRUTH_COLUMNS, load_subject
-from pipeline.imu.ingest import ingest_subject
+from pipeline.imu.ingest import IngestConfig, ingest_subject
 from pipeline.stages import ingest as stage
+
+INGEST = from_conf(IngestConfig, "ingest")  # conf/ingest as shipped
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +46,7 @@ def test_layout_and_subject_yaml(imported, sources):
 
 
 def test_imported_recordings_ingest(imported, tmp_path):
-    table, meta = ingest_subject(imported)
+    table, meta = ingest_subject(imported, INGEST)
     assert meta["reference_source"] == "truth" and meta["sample_rate_hz"] == 40.0
     assert set(meta["sensors"]) == {"upper_arm", "forearm"}
     assert meta["sensors"]["forearm"] == {"id": "elbow", "mounting_wxyz": None}

@@ -7,6 +7,7 @@ where there is one, and the problem."""
 from __future__ import annotations
 
 import shutil
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +15,7 @@ import pandas as pd
 import pytest
 import yaml
 
+from pipeline.config import from_conf
 from pipeline.errors import ConfigError, DataError
 from pipeline.imu.formats import STANDARD_GRAVITY, load_subject, subject_from_dict
 from pipeline.imu.ingest import IngestConfig, imu_columns, ingest_subject
@@ -26,6 +28,7 @@ from tests.conftest import shared_path
 
 ROOT = Path(__file__).resolve().parents[2]
 PARAMS = ROOT / "params.yaml"
+INGEST = from_conf(IngestConfig, "ingest")  # conf/ingest as shipped
 WRIST = [f"imu3_{q}_{a}" for q in ("acc", "gyr") for a in "xyz"]
 MAG = [f"imu3_mag_{a}" for a in "xyz"]
 
@@ -64,7 +67,7 @@ def _our_layout(tmp_path: Path, template: Path, recs: dict[str, str], mag: bool 
 
 def _raises(exc_type, d: Path, *parts: str, file: str = "subject.yaml") -> str:
     with pytest.raises(exc_type) as exc:
-        ingest_subject(d)
+        ingest_subject(d, INGEST)
     msg = str(exc.value)
     assert file in msg, msg
     for part in parts:
@@ -90,11 +93,11 @@ def _spreadsheet(path: Path) -> None:
 def test_bom_and_crlf_are_accepted_in_recordings_truth_and_subject_yaml(tmp_path, template):
     d = tmp_path / "raw" / "tpl"
     shutil.copytree(template, d)
-    plain, plain_meta = ingest_subject(d)
+    plain, plain_meta = ingest_subject(d, INGEST)
     for f in [d / "subject.yaml", *d.glob("*.csv")]:
         _spreadsheet(f)
     assert (d / "shoulder_flexion_1.csv").read_bytes().startswith(b"\xef\xbb\xbftime,")
-    table, meta = ingest_subject(d)
+    table, meta = ingest_subject(d, INGEST)
     assert table.equals(plain) and meta == plain_meta
 
 
@@ -110,7 +113,7 @@ def test_bom_and_crlf_are_accepted_by_the_reference_stage(tmp_path, template):
     y = tmp_path / "subject.yaml"
     y.write_text("subject: x\nreference_source: truth\n")
     _spreadsheet(y)
-    assert reference_source(ReferenceConfig(), y) == "truth"
+    assert reference_source(from_conf(ReferenceConfig, "reference"), y) == "truth"
 
 
 def test_text_that_is_not_utf8_is_refused(tmp_path, template):
@@ -126,7 +129,7 @@ def test_wrist_only_subject_with_free_form_tasks(tmp_path, template):
     recs = {"rest": "shoulder_flexion_1", "posture_1": "elbow_flexion_1", "drinking_2": "elbow_flexion_1",
             "free_living": "shoulder_flexion_1", "elbow_flexion_1": "elbow_flexion_1"}  # fmt: skip
     d = _our_layout(tmp_path, template, recs)
-    table, meta = ingest_subject(d)
+    table, meta = ingest_subject(d, INGEST)
     order = list(table.drop_duplicates("recording")["recording"])
     assert order == ["elbow_flexion_1", "drinking_2", "free_living", "posture_1", "rest"]  # movements, then tasks by name
     labels = table.drop_duplicates("recording").set_index("recording")[["movement", "take"]]
@@ -161,7 +164,7 @@ def test_any_subset_of_segments_with_or_without_magnetometer(tmp_path, template,
                 frame[f"{sid}_{q}_{a}"] = csv[f"{src}_{q}_{a}"]
     d = _subject(tmp_path / "subj", sensors, sample_rate_hz=100)
     frame.to_csv(d / "rest.csv", index=False)
-    table, meta = ingest_subject(d)
+    table, meta = ingest_subject(d, INGEST)
     order = [s for s in ("torso", "upper_arm", "forearm", "wrist", "hand") if s in segments]
     assert list(meta["sensors"]) == order
     qs = ("acc", "gyr", "mag") if mag else ("acc", "gyr")
@@ -186,10 +189,10 @@ def test_rate_from_the_time_column_of_each_recording(tmp_path, template):
     lowest (no recording is upsampled)."""
     d = _our_layout(tmp_path, template, {"rest": "shoulder_flexion_1"})
     _frame(template, "elbow_flexion_1").iloc[::2].to_csv(d / "posture.csv", index=False)  # 50 Hz
-    table, meta = ingest_subject(d)
+    table, meta = ingest_subject(d, INGEST)
     assert meta["recording_rates_hz"] == {"posture": 50.0, "rest": 100.0} and meta["sample_rate_hz"] == 50.0
     assert np.allclose(np.diff(table.loc[table["recording"] == "rest", "t"]), 0.02)
-    assert ingest_subject(d, IngestConfig(target_rate_hz=100.0))[1]["sample_rate_hz"] == 100.0
+    assert ingest_subject(d, replace(INGEST, target_rate_hz=100.0))[1]["sample_rate_hz"] == 100.0
 
 
 # --- import descriptions: delimited text -------------------------------------------------------
@@ -202,7 +205,7 @@ def _num(v: float, decimal: str = ".") -> str:
 def test_whitespace_text_with_the_rate_on_line_1(tmp_path, template):
     """The TremorWear layout: line 1 the rate, then `t ax ay az gx gy gz` with t (ms) on a
     nominal grid that is not the clock; columns by number; CRLF and a BOM."""
-    ours, _ = ingest_subject(_our_layout(tmp_path, template, {"holding_book_1": "shoulder_flexion_1"}))
+    ours, _ = ingest_subject(_our_layout(tmp_path, template, {"holding_book_1": "shoulder_flexion_1"}), INGEST)
     d = _subject(tmp_path / "tw" / "tw", _wrist())
     f = _frame(template)
     lines = ["100.0"] + [" ".join([_num(2.0 * i)] + [_num(v) for v in row[1:]]) for i, row in enumerate(f.to_numpy())]
@@ -211,7 +214,7 @@ def test_whitespace_text_with_the_rate_on_line_1(tmp_path, template):
     _set_import(d, {"suffix": ".txt", "delimiter": "whitespace", "skip_lines": 1, "header": False,
                     "rate": {"from": "line", "line": 1}, "time": {"column": 1, "unit": "none"},
                     "columns": {"imu3": {"acc": [2, 3, 4], "gyr": [5, 6, 7]}}})  # fmt: skip
-    table, meta = ingest_subject(d)
+    table, meta = ingest_subject(d, INGEST)
     _same_table(table, ours)
     assert meta["recording_rates_hz"] == {"holding_book_1": 100.0}
 
@@ -245,14 +248,14 @@ def _european(tmp_path: Path, template: Path, mag: bool = False) -> Path:
 
 @pytest.mark.parametrize("mag", [False, True])
 def test_semicolons_decimal_commas_header_names_ms_mg_deg_s(tmp_path, template, mag):
-    ours, _ = ingest_subject(_our_layout(tmp_path, template, {"drinking_1": "shoulder_flexion_1"}, mag=mag))
-    table, meta = ingest_subject(_european(tmp_path, template, mag))
+    ours, _ = ingest_subject(_our_layout(tmp_path, template, {"drinking_1": "shoulder_flexion_1"}, mag=mag), INGEST)
+    table, meta = ingest_subject(_european(tmp_path, template, mag), INGEST)
     _same_table(table, ours, atol=1e-9)
     assert meta["sample_rate_hz"] == 100.0
 
 
 def test_tab_separated_with_the_rate_in_a_header_line_found_by_a_pattern(tmp_path, template):
-    ours, _ = ingest_subject(_our_layout(tmp_path, template, {"writing": "shoulder_flexion_1"}))
+    ours, _ = ingest_subject(_our_layout(tmp_path, template, {"writing": "shoulder_flexion_1"}), INGEST)
     d = _subject(tmp_path / "tab" / "tab", _wrist())
     f = _frame(template)
     body = ["\t".join(["seconds", *[c.replace("imu3_", "") for c in WRIST]])] + ["\t".join(_num(v) for v in row) for row in f.to_numpy()]
@@ -260,7 +263,7 @@ def test_tab_separated_with_the_rate_in_a_header_line_found_by_a_pattern(tmp_pat
     cols = {"acc": ["acc_x", "acc_y", "acc_z"], "gyr": ["gyr_x", "gyr_y", 7]}  # names and numbers mixed
     _set_import(d, {"suffix": ".tsv", "delimiter": "tab", "skip_lines": 2, "time": {"column": "seconds", "unit": "s"},
                     "rate": {"from": "line", "line": 2, "pattern": r"Sampling rate: ([0-9.]+) Hz"}, "columns": {"imu3": cols}})  # fmt: skip
-    table, _ = ingest_subject(d)
+    table, _ = ingest_subject(d, INGEST)
     _same_table(table, ours)
     (d / "writing.tsv").write_text((d / "writing.tsv").read_text().replace("Sampling rate: 100.0 Hz", "Sampling rate: 120.0 Hz"))
     _raises(DataError, d, "column seconds: measured sample rate 100.00 Hz differs from the rate 120 Hz on line 2", file="writing.tsv")
@@ -411,7 +414,7 @@ def test_a_folder_without_files_of_the_suffix_is_refused(tmp_path, template):
     d = _tw_subject(tmp_path, template)
     (d / "rest.txt").rename(d / "rest.dat")
     with pytest.raises(DataError, match=r"no recordings \(<task>_<take>.txt or <task>.txt\) found"):
-        ingest_subject(d)
+        ingest_subject(d, INGEST)
 
 
 def test_a_file_shorter_than_its_skipped_lines_is_refused(tmp_path, template):
@@ -423,7 +426,7 @@ def test_a_nominal_time_grid_is_checked_only_where_it_is_declared_the_clock(tmp_
     """t on a nominal 2 ms grid (500 Hz) beside a rate line of 100 Hz: accepted with unit none
     (the rate line is the clock), refused as a clock in ms."""
     lines = _lines_of(template, step_ms=2.0)
-    table, meta = ingest_subject(_tw_subject(tmp_path / "a", template, lines, time={"column": 1, "unit": "none"}))
+    table, meta = ingest_subject(_tw_subject(tmp_path / "a", template, lines, time={"column": 1, "unit": "none"}), INGEST)
     assert meta["sample_rate_hz"] == 100.0 and np.allclose(np.diff(table["t"]), 0.01)
     d = _tw_subject(tmp_path / "b", template, lines)
     _raises(DataError, d, "column 1: measured sample rate 500.00 Hz differs from the rate 100 Hz on line 1", file="rest.txt")
@@ -489,10 +492,10 @@ def _tsdf_subject(tmp_path: Path) -> Path:
     [({}, 1e-9), ({"time_unit": "difference_ms"}, 1e-9), ({"acc_unit": "m/s^2", "rate": None}, 1e-9), ({"scale": True}, 0.01)],
 )
 def test_tsdf_recordings_in_paradigma_layout(tmp_path, template, kw, atol):
-    ours, _ = ingest_subject(_our_layout(tmp_path, template, {"rest": "shoulder_flexion_1"}))
+    ours, _ = ingest_subject(_our_layout(tmp_path, template, {"rest": "shoulder_flexion_1"}), INGEST)
     d = _tsdf_subject(tmp_path)
     _write_tsdf(d, template, **kw)
-    table, meta = ingest_subject(d)
+    table, meta = ingest_subject(d, INGEST)
     assert list(meta["sensors"]) == ["wrist"] and meta["recording_rates_hz"] == {"rest": 100.0}
     _same_table(table, ours, atol=atol)
 
@@ -591,7 +594,7 @@ def _cwa_subject(tmp_path: Path) -> Path:
 
 @pytest.mark.shared
 def test_the_axivity_example_ingests_in_place(tmp_path):
-    table, meta = ingest_subject(_cwa_subject(tmp_path))
+    table, meta = ingest_subject(_cwa_subject(tmp_path), INGEST)
     assert meta["sample_rate_hz"] == 100.0 and list(meta["sensors"]) == ["wrist"]
     assert table["recording"].unique().tolist() == ["free_living"] and 360.0 < table["t"].iloc[-1] < 370.0
     acc = np.linalg.norm(table[imu_columns("wrist", "acc")].to_numpy(), axis=1)
@@ -621,7 +624,7 @@ def _tremorwear_subject(d: Path, files: list[str]) -> Path:
 def test_every_tremorwear_file_ingests_in_place(tmp_path, name):
     source = shared_path("data", "wrist", "tremorwear", name)
     rate = float(source.read_text().splitlines()[0])
-    table, meta = ingest_subject(_tremorwear_subject(tmp_path / "tw", [name]))
+    table, meta = ingest_subject(_tremorwear_subject(tmp_path / "tw", [name]), INGEST)
     assert meta["sample_rate_hz"] == rate and list(meta["sensors"]) == ["wrist"]
     assert len(table) == 10_000 and np.isclose(table["t"].iloc[-1], 9_999 / rate)
     assert table["movement"].unique().tolist() == [TREMORWEAR[name]]
@@ -631,7 +634,7 @@ def test_every_tremorwear_file_ingests_in_place(tmp_path, name):
 def test_the_tremorwear_files_as_one_subject_and_fused(tmp_path):
     """Four rates (462-473 Hz) in one table: at the lowest; a single 6-D wrist sensor fuses."""
     d = _tremorwear_subject(tmp_path / "raw" / "tw", sorted(TREMORWEAR))
-    table, meta = ingest_subject(d)
+    table, meta = ingest_subject(d, INGEST)
     rates = meta["recording_rates_hz"]
     assert len(rates) == 4 and meta["sample_rate_hz"] == min(rates.values()) < max(rates.values())
     out = tmp_path / "processed"
@@ -696,7 +699,7 @@ def test_reference_from_truth_without_movement_truth_is_empty_and_says_why(tmp_p
     from pipeline.imu.reference import ReferenceConfig, reference_from_truth
 
     shutil.copy(template / "shoulder_flexion_1.truth.csv", tmp_path / "rest.truth.csv")
-    table, meta = reference_from_truth("s", tmp_path, ReferenceConfig())
+    table, meta = reference_from_truth("s", tmp_path, from_conf(ReferenceConfig, "reference"))
     assert table.empty and meta["source"] == "truth" and meta["empty_reason"].startswith("no movement recordings: no *.truth.csv")
 
 

@@ -5,6 +5,7 @@ leaves other subjects' outputs alone."""
 from __future__ import annotations
 
 import shutil
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -12,10 +13,10 @@ import pandas as pd
 import pytest
 import yaml
 
+from pipeline.config import from_conf
 from pipeline.errors import ConfigError, DataError
 from pipeline.imu.formats import SEGMENTS
 from pipeline.imu.ingest import IngestConfig, imu_columns, ingest_subject, read_imu_table
-from pipeline.imu.validate import ValidationConfig
 from pipeline.imu.virtual_subject import GeneratorConfig, generate_subject
 from pipeline.io import read_parquet_metadata
 from pipeline.stages import ingest as stage
@@ -23,6 +24,7 @@ from pipeline.stages import ingest as stage
 ROOT = Path(__file__).resolve().parents[2]
 PARAMS = ROOT / "params.yaml"
 REC = "shoulder_flexion_1.csv"
+INGEST = from_conf(IngestConfig, "ingest")  # conf/ingest as shipped
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +73,7 @@ def _edit_subject(d: Path, fn) -> None:
     (d / "subject.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
 
 
-def _data_error(d: Path, *expected: str, cfg: IngestConfig | None = None, file: str = REC) -> str:
+def _data_error(d: Path, *expected: str, cfg: IngestConfig = INGEST, file: str = REC) -> str:
     with pytest.raises(DataError) as exc:
         ingest_subject(d, cfg)
     msg = str(exc.value)
@@ -85,7 +87,7 @@ def _data_error(d: Path, *expected: str, cfg: IngestConfig | None = None, file: 
 
 
 def test_table_follows_the_data_contract(raw):
-    table, meta = ingest_subject(raw)
+    table, meta = ingest_subject(raw, INGEST)
     expected = ["recording", "movement", "take", "t"]
     for seg in SEGMENTS[:3]:
         for q in ("acc", "gyr", "mag"):
@@ -106,7 +108,7 @@ def test_table_follows_the_data_contract(raw):
 
 def test_units_are_converted_to_si(raw):
     """The torso sensor writes g and deg/s; the table holds m/s^2 and rad/s."""
-    table, _ = ingest_subject(raw)
+    table, _ = ingest_subject(raw, INGEST)
     csv = pd.read_csv(raw / REC)
     rec = table[table["recording"] == "shoulder_flexion_1"]
     np.testing.assert_allclose(rec["torso_acc_x"], csv["imu1_acc_x"] * 9.80665, rtol=1e-9)
@@ -125,14 +127,14 @@ def test_jittered_time_is_resampled_to_a_uniform_grid_from_zero(raw):
     _edit_table(raw / REC, jitter)
     truth = raw / "shoulder_flexion_1.truth.csv"
     _edit_table(truth, lambda df: df.__setitem__("time", df["time"] + 12.5))
-    table, _ = ingest_subject(raw)
+    table, _ = ingest_subject(raw, INGEST)
     t = table.loc[table["recording"] == "shoulder_flexion_1", "t"].to_numpy()
     assert t[0] == 0.0 and np.allclose(np.diff(t), 0.01, atol=1e-12)
 
 
 def test_target_rate_resamples(raw):
-    full, _ = ingest_subject(raw)
-    half, meta = ingest_subject(raw, IngestConfig(target_rate_hz=50.0))
+    full, _ = ingest_subject(raw, INGEST)
+    half, meta = ingest_subject(raw, replace(INGEST, target_rate_hz=50.0))
     assert meta["sample_rate_hz"] == 50.0
     a = full[full["recording"] == "elbow_flexion_1"]
     b = half[half["recording"] == "elbow_flexion_1"]
@@ -146,7 +148,7 @@ def test_subject_without_torso_sensor_is_accepted(raw):
     _edit_subject(raw, lambda d: d.update(sensors=[s for s in d["sensors"] if s["segment"] != "torso"]))
     for csv in raw.glob("*_[0-9].csv"):
         _edit_table(csv, lambda df: df.drop(columns=[c for c in df.columns if c.startswith("imu1_")]))
-    table, meta = ingest_subject(raw)
+    table, meta = ingest_subject(raw, INGEST)
     assert set(meta["sensors"]) == {"upper_arm", "forearm"}
     assert not any(c.startswith("torso_") for c in table.columns)
 
@@ -209,7 +211,7 @@ def test_gap_longer_than_the_limit_is_rejected_and_the_limit_is_configurable(raw
     del lines[300:320]  # 0.21 s without samples
     _put(raw / REC, lines)
     _data_error(raw, "line 301, column time: gap of 0.210 s", "max_gap_s = 0.1")
-    lenient = IngestConfig(validation=ValidationConfig(max_gap_s=0.5))
+    lenient = replace(INGEST, validation=replace(INGEST.validation, max_gap_s=0.5))
     table, _ = ingest_subject(raw, lenient)
     assert np.allclose(np.diff(table.loc[table["recording"] == "shoulder_flexion_1", "t"]), 0.01)
 
@@ -241,7 +243,7 @@ def test_repeated_extreme_below_any_rail_is_not_saturation(raw):
     from pipeline.imu.validate import _longest_run
 
     assert _longest_run(coarse.to_numpy() == coarse.max())[0] >= 4 or _longest_run(coarse.to_numpy() == coarse.min())[0] >= 4
-    ingest_subject(raw)
+    ingest_subject(raw, INGEST)
 
 
 def test_saturated_sensor_at_the_declared_range(raw):
@@ -283,7 +285,7 @@ def test_gyro_in_rad_s_declared_as_deg_s(raw):
 
 
 def test_the_physical_checks_accept_every_shipped_recording():
-    table, meta = ingest_subject(ROOT / "raw" / "virtual_01")
+    table, meta = ingest_subject(ROOT / "raw" / "virtual_01", INGEST)
     assert table["recording"].nunique() == 8 and meta["subject"] == "virtual_01"
 
 
@@ -293,7 +295,7 @@ def test_the_physical_checks_accept_every_shipped_recording():
 def test_recording_whose_name_is_neither_task_nor_task_take(raw):
     shutil.copy(raw / REC, raw / "Wrist-Flexion_1.csv")
     with pytest.raises(ConfigError, match="Wrist-Flexion_1.csv: recording name 'Wrist-Flexion_1' is not <task> or <task>_<take>"):
-        ingest_subject(raw)
+        ingest_subject(raw, INGEST)
 
 
 def test_truth_file_without_recording(raw):
@@ -369,16 +371,9 @@ def test_stage_missing_subject(tmp_path, capsys):
     assert "subject directory not found" in capsys.readouterr().err
 
 
-def test_ingest_defaults_equal_the_conf_file():
-    conf = yaml.safe_load((ROOT / "conf" / "ingest" / "default.yaml").read_text())
-    from pipeline.config import typed
-
-    assert typed(IngestConfig, conf) == IngestConfig()
-
-
 def _streams(endrei_dir=None):
     """(name, acc m/s^2, gyr rad/s, rate) of every sensor of every shipped (and Endrei) recording."""
-    table, meta = ingest_subject(ROOT / "raw" / "virtual_01")
+    table, meta = ingest_subject(ROOT / "raw" / "virtual_01", INGEST)
     for rec, df in table.groupby("recording"):
         for seg in SEGMENTS[:3]:
             yield f"{rec}/{seg}", df[imu_columns(seg, "acc")].to_numpy(), df[imu_columns(seg, "gyr")].to_numpy(), 100.0
@@ -393,9 +388,9 @@ def _streams(endrei_dir=None):
 
 def _gyro_check(acc, gyr, rate):
     from pipeline.imu.formats import SensorSpec
-    from pipeline.imu.validate import GyroUnitsConfig, check_gyro_units
+    from pipeline.imu.validate import check_gyro_units
 
-    check_gyro_units(Path("f.csv"), SensorSpec(id="s", segment="forearm"), acc, gyr, rate, GyroUnitsConfig())
+    check_gyro_units(Path("f.csv"), SensorSpec(id="s", segment="forearm"), acc, gyr, rate, INGEST.validation.gyro_units)
 
 
 @pytest.mark.parametrize("with_endrei", [False, True])
@@ -403,9 +398,9 @@ def test_gyro_unit_check_separates_the_hypotheses(with_endrei, request):
     """Every real and virtual stream passes as declared and fails scaled by 180/π; scaled by π/180
     it fails wherever the gravity direction turned enough to tell (all but the torso)."""
     endrei_dir = request.getfixturevalue("endrei_dir") if with_endrei else None
-    from pipeline.imu.validate import GyroUnitsConfig, rotation_paths_deg
+    from pipeline.imu.validate import rotation_paths_deg
 
-    cfg = GyroUnitsConfig()
+    cfg = INGEST.validation.gyro_units
     n = 0
     for name, acc, gyr, rate in _streams(endrei_dir):
         if with_endrei and not name.startswith("ref_motion"):

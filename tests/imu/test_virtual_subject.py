@@ -11,8 +11,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from pipeline import arm
+from pipeline.config import from_conf
 from pipeline.imu.formats import MOVEMENTS, TRUTH_COLUMNS, load_subject
-from pipeline.imu.ingest import ingest_subject
+from pipeline.imu.ingest import IngestConfig, ingest_subject
 from pipeline.imu.virtual_subject import (
     GRAVITY,
     GeneratorConfig,
@@ -24,6 +25,7 @@ from pipeline.imu.virtual_subject import (
 
 ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = ROOT / "raw" / "virtual_01"
+INGEST = from_conf(IngestConfig, "ingest")  # conf/ingest as shipped
 NOISELESS = NoiseModel(acc_sigma=0.0, gyr_sigma=0.0, mag_sigma=0.0, gyr_bias_deg_s=(0.0, 0.0), acc_bias=0.0)
 PRIMARY = {"shoulder_flexion": "SFE", "shoulder_abduction": "SAA", "shoulder_rotation": "SEIR", "elbow_flexion": "EFE"}
 
@@ -172,7 +174,7 @@ def test_shipped_static_gyro_shows_the_bias():
 
 def test_generated_subject_ingests(tmp_path):
     spec = generate_subject(tmp_path / "virtual_02", seed=2, cfg=GeneratorConfig(takes=1, sample_rate_hz=50.0, with_mag=False))
-    table, meta = ingest_subject(spec.directory)
+    table, meta = ingest_subject(spec.directory, INGEST)
     assert meta["subject"] == "virtual_02" and meta["sample_rate_hz"] == 50.0
     assert table["recording"].nunique() == 4
     assert not any("_mag_" in c for c in table.columns)

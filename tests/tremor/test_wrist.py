@@ -9,17 +9,18 @@ import numpy as np
 import pytest
 import yaml
 
-from pipeline.config import ROOT
+from pipeline.config import ROOT, from_conf
 from pipeline.errors import DataError
 from pipeline.imu import virtual_wrist as vw
-from pipeline.imu.ingest import ingest_subject
+from pipeline.imu.ingest import IngestConfig, ingest_subject
 from pipeline.tremor.identify import TremorIdentificationConfig
 from pipeline.tremor.sensors import wrist_recordings
 from pipeline.tremor.wrist import WristRecording, analyse_recording, wrist_document
 from tests.imu.test_import import _tremorwear_subject
 
 RATE = 100.0
-CFG = TremorIdentificationConfig()
+CFG = from_conf(TremorIdentificationConfig, "tremor")  # conf/tremor as shipped
+INGEST = from_conf(IngestConfig, "ingest")  # conf/ingest as shipped
 SHIPPED = ROOT / "raw" / "virtual_03"
 
 
@@ -144,8 +145,8 @@ def test_malformed_input_is_refused_naming_the_file():
 
 
 def test_config_problems():
-    assert TremorIdentificationConfig(wrist=replace(CFG.wrist, window_s=0.0)).problems()
-    assert TremorIdentificationConfig(wrist=replace(CFG.wrist, rest_band_hz=[3.0, 0.5])).problems()
+    assert replace(CFG, wrist=replace(CFG.wrist, window_s=0.0)).problems()
+    assert replace(CFG, wrist=replace(CFG.wrist, rest_band_hz=[3.0, 0.5])).problems()
     assert not CFG.problems()
 
 
@@ -154,7 +155,7 @@ def test_config_problems():
 
 def read_shipped() -> list[WristRecording]:
     """raw/virtual_03 as the tremor stage reads it: ingest, then the wrist sensor's series."""
-    table, meta = ingest_subject(SHIPPED)
+    table, meta = ingest_subject(SHIPPED, INGEST)
     return wrist_recordings(table, meta, "wrist", {}, SHIPPED)
 
 
@@ -193,7 +194,7 @@ def test_virtual_wrist_windows_match_the_truth_with_and_without_the_gravity_cue(
 
 def test_healthy_tremorwear_recording_has_no_tremor(tmp_path):
     d = _tremorwear_subject(tmp_path / "H1", ["H1_resting.txt"])
-    table, meta = ingest_subject(d)
+    table, meta = ingest_subject(d, INGEST)
     doc = wrist_document("H1", wrist_recordings(table, meta, "wrist", {}, d), CFG)
     assert not doc["tremor"] and doc["status"].startswith("no tremor found")
     assert doc["windows_at_rest"] == doc["windows_total"] == 5

@@ -11,8 +11,8 @@ import pandas as pd
 import pytest
 import yaml
 
-from pipeline.config import PARAMS_FILE
-from pipeline.imu.ingest import ingest_subject
+from pipeline.config import PARAMS_FILE, from_conf
+from pipeline.imu.ingest import IngestConfig, ingest_subject
 from pipeline.stages import ingest, tremor
 from pipeline.tremor.sensors import tremor_paths, wrist_recordings
 from pipeline.tremor.wrist import SCHEMA
@@ -21,6 +21,7 @@ from tests.tremor.test_stage import _params
 ROOT = PARAMS_FILE.parent
 WRIST = "virtual_03"
 ARM = "virtual_02"
+INGEST = from_conf(IngestConfig, "ingest")  # conf/ingest as shipped
 TRUTH = yaml.safe_load((ROOT / "raw" / WRIST / "tremor.truth.yaml").read_text())
 
 
@@ -64,7 +65,7 @@ def test_a_wrist_only_subject_gets_the_wrist_path_from_every_task(tmp_path):
 
 
 def test_the_wrist_path_reads_the_ingest_table_as_the_raw_files_hold_it():
-    table, meta = ingest_subject(ROOT / "raw" / WRIST)
+    table, meta = ingest_subject(ROOT / "raw" / WRIST, INGEST)
     recs = wrist_recordings(table, meta, "wrist", {}, "table")
     raw = pd.read_csv(ROOT / "raw" / WRIST / "rest_1.csv")
     rec = next(r for r in recs if r.name == "rest_1")
