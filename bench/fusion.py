@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.config import PARAMS_FILE, load_typed
+from pipeline.config import PARAMS_FILE, from_conf, load_typed
 from pipeline.imu.ekf import FusionConfig
 from pipeline.imu.fusion import fuse_recording, orientation_errors
 
@@ -116,13 +116,13 @@ class Broad:
         self.names = [p.stem for p in paths]
         self.trials = [load_trial(p) for p in paths]
         self._runs: dict[tuple, list[dict[str, float]]] = {}
+        self._shipped = from_conf(FusionConfig, "fusion")  # its mag_* stand for every 6-D run's
 
     def scores(self, cfg: FusionConfig, magnetometer: bool) -> list[dict[str, float]]:
         """Per trial: ``{"incl": …}`` without the magnetometer, ``{"total", "heading", "incl"}`` with it (deg)."""
         cfg = dataclasses.replace(cfg, use_magnetometer=magnetometer)
         if not magnetometer:
-            default = FusionConfig()
-            cfg = dataclasses.replace(cfg, **{f.name: getattr(default, f.name) for f in dataclasses.fields(cfg) if f.name.startswith("mag_")})
+            cfg = dataclasses.replace(cfg, **{f.name: getattr(self._shipped, f.name) for f in dataclasses.fields(cfg) if f.name.startswith("mag_")})
         key = dataclasses.astuple(cfg)
         if key not in self._runs:
             rows = []

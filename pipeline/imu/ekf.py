@@ -54,30 +54,31 @@ _H_REST = np.hstack([np.zeros((3, 3)), np.eye(3)])
 
 @dataclass
 class FusionConfig:
-    """Parameters of the orientation filter (one set for every sensor and sample rate)."""
+    """The ``fusion`` section of params.yaml (values: conf/fusion/default.yaml): the orientation
+    filter's parameters, one set for every sensor and sample rate."""
 
-    use_magnetometer: bool = True  # correct heading from the magnetometer where one is recorded
-    correction_rate: float = 25.0  # Kalman predict/update rate, Hz (the gyro is integrated every sample)
-    gyro_noise: float = 0.003  # gyro white noise density, rad/s/√Hz
-    bias_walk: float = 2.0e-5  # gyro bias random walk, rad/s/√s
-    acc_lowpass_time: float = 3.0  # time constant of the earth-frame low-pass on the specific force, s
-    acc_noise: float = 0.01  # noise density of the low-passed gravity direction, rad/√Hz
-    mag_noise: float = 0.1  # heading noise density, rad/√Hz
-    mag_norm_gate: float = 0.1  # skip the heading update if |‖m‖ − m_ref| / m_ref exceeds this ...
-    mag_dip_gate_deg: float = 5.0  # ... or if the dip departs from the reference by more, deg ...
-    mag_undisturbed_time: float = 0.0  # ... and until both have held again for this long, s ...
-    mag_innovation_gate_deg: float = 45.0  # ... or if the heading innovation exceeds this, deg
-    mag_reference_time: float = 1.0  # s at the start whose mean field norm and dip are the reference
-    rest_filter_time: float = 0.5  # rest detection: time constant of the low-passed gyro and force, s
-    rest_gyro: float = 0.035  # rest: |ω − ω_lp| below this, rad/s ...
-    rest_acc: float = 0.5  # ... and |a − a_lp| below this, m/s² ...
-    rest_bias_max: float = 0.035  # ... and every axis of ω_lp below this (the largest bias rest can show), rad/s ...
-    rest_time: float = 0.5  # ... for at least this long, s
-    rest_noise: float = 0.012  # noise density of the rest measurement of the bias, rad/s/√Hz
-    tilt_init_std_deg: float = 5.0  # initial 1σ of the inclination, deg
-    heading_init_std_deg: float = 10.0  # initial 1σ of the heading (with magnetometer), deg
-    bias_init_std: float = 0.02  # initial 1σ of the gyro bias, rad/s
-    smoother: str = "rts"  # offline: "rts" (Rauch–Tung–Striebel pass over the filter) or "none" (causal)
+    use_magnetometer: bool  # correct heading from the magnetometer where one is recorded
+    correction_rate: float  # Kalman predict/update rate, Hz (the gyro is integrated every sample)
+    gyro_noise: float  # gyro white noise density, rad/s/√Hz
+    bias_walk: float  # gyro bias random walk, rad/s/√s
+    acc_lowpass_time: float  # time constant of the earth-frame low-pass on the specific force, s
+    acc_noise: float  # noise density of the low-passed gravity direction, rad/√Hz
+    mag_noise: float  # heading noise density, rad/√Hz
+    mag_norm_gate: float  # skip the heading update if |‖m‖ − m_ref| / m_ref exceeds this ...
+    mag_dip_gate_deg: float  # ... or if the dip departs from the reference by more, deg ...
+    mag_undisturbed_time: float  # ... and until both have held again for this long, s ...
+    mag_innovation_gate_deg: float  # ... or if the heading innovation exceeds this, deg
+    mag_reference_time: float  # s at the start whose mean field norm and dip are the reference
+    rest_filter_time: float  # rest detection: time constant of the low-passed gyro and force, s
+    rest_gyro: float  # rest: |ω − ω_lp| below this, rad/s ...
+    rest_acc: float  # ... and |a − a_lp| below this, m/s² ...
+    rest_bias_max: float  # ... and every axis of ω_lp below this (the largest bias rest can show), rad/s ...
+    rest_time: float  # ... for at least this long, s
+    rest_noise: float  # noise density of the rest measurement of the bias, rad/s/√Hz
+    tilt_init_std_deg: float  # initial 1σ of the inclination, deg
+    heading_init_std_deg: float  # initial 1σ of the heading (with magnetometer), deg
+    bias_init_std: float  # initial 1σ of the gyro bias, rad/s
+    smoother: str  # offline: "rts" (Rauch–Tung–Striebel pass over the filter) or "none" (causal)
 
     def validate(self) -> list[str]:
         """Problems with the values (empty when usable)."""

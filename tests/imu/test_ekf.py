@@ -8,12 +8,13 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from pipeline.config import from_conf
 from pipeline.imu.ekf import GRAVITY, FusionConfig, OrientationEKF, detect_rest
 from pipeline.imu.fusion import fuse_recording, orientation_errors
 
 RATE = 100.0
 FIELD_ENU = np.array([0.0, 20.0, -45.0])  # µT: north and down, dip ~66°
-CFG = FusionConfig()
+CFG = from_conf(FusionConfig, "fusion")  # conf/fusion as shipped
 
 
 def simulate(truth: Rotation, gyr_bias=(0.0, 0.0, 0.0), lin_acc_earth=None, field=FIELD_ENU, seed=0):

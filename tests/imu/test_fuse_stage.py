@@ -8,6 +8,7 @@ import pytest
 import yaml
 from scipy.spatial.transform import Rotation
 
+from pipeline.config import shipped
 from pipeline.imu.ekf import GRAVITY
 from pipeline.io import read_parquet_metadata, write_parquet
 from pipeline.stages import fuse
@@ -45,7 +46,7 @@ META = {"subject": "s1", "sample_rate_hz": RATE, "sensors": {"torso": {"id": "a"
 def dirs(tmp_path):
     imu, out = tmp_path / "imu", tmp_path / "orientation"
     params = tmp_path / "params.yaml"
-    params.write_text(yaml.safe_dump({"fusion": {}}))
+    params.write_text(yaml.safe_dump({"fusion": shipped("fusion")}))
     return imu, out, params
 
 
@@ -101,7 +102,7 @@ def test_magnetometer_flag_false_without_field_or_when_disabled(dirs, tmp_path):
     assert read_parquet_metadata(out_dir / "s1.parquet")["magnetometer"] is False
     write_parquet(synthetic_imu(), imu_dir / "s1.parquet", META)
     params = tmp_path / "nomag.yaml"
-    params.write_text(yaml.safe_dump({"fusion": {"use_magnetometer": False}}))
+    params.write_text(yaml.safe_dump({"fusion": {**shipped("fusion"), "use_magnetometer": False}}))
     assert run(dirs, params=params) == 0
     assert read_parquet_metadata(out_dir / "s1.parquet")["magnetometer"] is False
 
@@ -121,7 +122,7 @@ def test_bad_params(dirs, tmp_path, capsys, fusion, message):
     imu_dir, out_dir, _ = dirs
     write_parquet(synthetic_imu(), imu_dir / "s1.parquet", META)
     params = tmp_path / "bad.yaml"
-    params.write_text(yaml.safe_dump({"fusion": fusion}))
+    params.write_text(yaml.safe_dump({"fusion": {**shipped("fusion"), **fusion}}))
     assert run(dirs, params=params) == 2
     err = capsys.readouterr().err
     assert message in err and "bad.yaml" in err

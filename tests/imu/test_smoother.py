@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from pipeline.imu.ekf import FusionConfig, OrientationEKF
+from pipeline.imu.ekf import OrientationEKF
 from pipeline.imu.fusion import fuse_recording
-from tests.imu.test_ekf import RATE, errors_deg, simulate, spinning
+from tests.imu.test_ekf import CFG, RATE, errors_deg, simulate, spinning
 
-RTS = FusionConfig(smoother="rts")
-CAUSAL = FusionConfig(smoother="none")
+RTS = dataclasses.replace(CFG, smoother="rts")
+CAUSAL = dataclasses.replace(CFG, smoother="none")
 
 
 @pytest.fixture(scope="module")
@@ -85,6 +85,6 @@ def test_knots_are_recorded_only_when_asked():
 
 
 def test_unknown_smoother_is_rejected():
-    assert any("smoother" in p for p in FusionConfig(smoother="ukf").validate())
+    assert any("smoother" in p for p in dataclasses.replace(CFG, smoother="ukf").validate())
     with pytest.raises(ValueError, match="smoother"):
-        OrientationEKF(FusionConfig(smoother="ukf"), RATE)
+        OrientationEKF(dataclasses.replace(CFG, smoother="ukf"), RATE)
