@@ -1,5 +1,5 @@
 # Reference stage: fused orientations (or imported truth angles) -> joint-angle references at the
-# simulation rate (pipeline/imu/reference.py: ReferenceConfig; defaults equal these values).
+# simulation rate (pipeline/imu/reference.py: ReferenceConfig, its types and checks; the values live here).
 rate_hz: 40.0          # output rate = simulation step rate, Hz
 source: auto           # auto (subject.yaml's reference_source) | imu | truth
 heading: auto          # auto: magnetometer if the filters used it and there is a torso sensor, else static_pose

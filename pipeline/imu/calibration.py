@@ -45,15 +45,15 @@ FORWARD_AXES: dict[str, tuple[float, float, float]] = {"shoulder_flexion": (0.0,
 
 @dataclasses.dataclass
 class CalibrationConfig:
-    """Static-window detection and calibration switches."""
+    """``reference.calibration`` in params.yaml: static-window detection and calibration switches."""
 
-    static_max_s: float = 1.0  # longest static window used at each end of a recording, s
-    static_min_s: float = 0.2  # shorter windows are not trusted (end pose: drift correction off), s
-    static_gyro_rad_s: float = 0.2  # |gyro - bias| below this counts as static, rad/s
-    functional: bool = True  # find "forward" from the plane of shoulder flexion (FORWARD_AXES)
-    max_axial_deg: float = 30.0  # the functional correction is kept within this, deg
-    outlier_deg: float = 10.0  # a take whose mounting differs more from the others' is left out, deg
-    drift_correction: bool = True  # interpolate heading between start and end static poses
+    static_max_s: float  # longest static window used at each end of a recording, s
+    static_min_s: float  # shorter windows are not trusted (end pose: drift correction off), s
+    static_gyro_rad_s: float  # |gyro - bias| below this counts as static, rad/s
+    functional: bool  # find "forward" from the plane of shoulder flexion (FORWARD_AXES)
+    max_axial_deg: float  # the functional correction is kept within this, deg
+    outlier_deg: float  # a take whose mounting differs more from the others' is left out, deg
+    drift_correction: bool  # interpolate heading between start and end static poses
 
 
 @dataclasses.dataclass(frozen=True)

@@ -322,13 +322,13 @@ OUTPUT_COLUMNS = ("subject", "recording", "movement", "take", "step", "t", *ANGL
 
 @dataclasses.dataclass
 class ReferenceConfig:
-    """The ``reference`` section of params.yaml (defaults = conf/reference/default.yaml)."""
+    """The ``reference`` section of params.yaml (values: conf/reference/default.yaml)."""
 
-    rate_hz: float = 40.0  # output rate = simulation step rate, Hz
-    source: str = "auto"  # auto (subject.yaml's reference_source) | imu | truth
-    heading: str = "auto"  # auto | magnetometer | static_pose (module docstring)
-    lowpass_hz: float = 8.0  # zero-phase low-pass of IMU joint angles before resampling; 0 = off
-    calibration: CalibrationConfig = dataclasses.field(default_factory=CalibrationConfig)
+    rate_hz: float  # output rate = simulation step rate, Hz
+    source: str  # auto (subject.yaml's reference_source) | imu | truth
+    heading: str  # auto | magnetometer | static_pose (module docstring)
+    lowpass_hz: float  # zero-phase low-pass of IMU joint angles before resampling; 0 = off
+    calibration: CalibrationConfig
 
     def check(self, source: str | Path) -> None:
         """ConfigError naming ``source`` for impossible values."""

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
 from . import _arm_motion as am
+from pipeline.config import from_conf
 from pipeline.imu.calibration import (
     CalibrationConfig,
     align_tilt,
@@ -17,6 +20,8 @@ from pipeline.imu.calibration import (
     static_window,
 )
 from pipeline.imu.reference import Recording, SensorStream, calibrate_subject, recording_joint_angles
+
+CALIB = from_conf(CalibrationConfig, "reference.calibration")  # conf/reference as shipped
 
 
 def test_static_window_takes_the_still_run_at_each_end_capped():
@@ -115,7 +120,7 @@ def test_the_calibration_lists_the_sensors_in_the_recordings_order(order):
     rng = np.random.default_rng(3)
     r_gs = am.misaligned(rng, 8.0)
     recs, _ = _recordings({s: r_gs[s] for s in order}, True, rng)
-    calib = calibrate_subject(recs, {s: am.NOMINAL[s] for s in order}, True, "magnetometer", CalibrationConfig())
+    calib = calibrate_subject(recs, {s: am.NOMINAL[s] for s in order}, True, "magnetometer", CALIB)
     assert list(calib.sensors) == list(order)
 
 
@@ -123,14 +128,14 @@ def test_the_calibration_lists_the_sensors_in_the_recordings_order(order):
 def test_calibration_removes_misalignment_and_filter_heading(shared, mode):
     rng = np.random.default_rng(3)
     recs, truth = _recordings(am.misaligned(rng, 8.0), shared, rng)
-    assert _worst_rmse(recs, truth, CalibrationConfig(), mode, shared) < 0.05
+    assert _worst_rmse(recs, truth, CALIB, mode, shared) < 0.05
 
 
 @pytest.mark.parametrize("shared, mode", [(True, "magnetometer"), (False, "static_pose")])
 def test_without_functional_forward_the_misalignment_shows(shared, mode):
     rng = np.random.default_rng(3)
     recs, truth = _recordings(am.misaligned(rng, 8.0), shared, rng)
-    assert _worst_rmse(recs, truth, CalibrationConfig(functional=False), mode, shared) > 0.5
+    assert _worst_rmse(recs, truth, replace(CALIB, functional=False), mode, shared) > 0.5
 
 
 @pytest.mark.parametrize(
@@ -142,15 +147,15 @@ def test_drift_correction_removes_a_linear_heading_drift(shared, mode, drift_fro
     the filter's heading error has no preferred end, so the correction splits it between them."""
     rng = np.random.default_rng(4)
     recs, truth = _recordings(am.misaligned(rng, 5.0), shared, rng, drift=0.5, drift_from=drift_from)
-    assert _worst_rmse(recs, truth, CalibrationConfig(), mode, shared) < 0.05
-    assert _worst_rmse(recs, truth, CalibrationConfig(drift_correction=False), mode, shared) > 0.3
+    assert _worst_rmse(recs, truth, CALIB, mode, shared) < 0.05
+    assert _worst_rmse(recs, truth, replace(CALIB, drift_correction=False), mode, shared) > 0.3
 
 
 def test_without_torso_sensor_the_torso_is_taken_upright_and_still():
     rng = np.random.default_rng(5)
     segs = ("upper_arm", "forearm")
     recs, truth = _recordings(am.misaligned(rng, 6.0, segs), False, rng)
-    assert _worst_rmse(recs, truth, CalibrationConfig(), "static_pose", False, segs) < 0.05
+    assert _worst_rmse(recs, truth, CALIB, "static_pose", False, segs) < 0.05
 
 
 @pytest.mark.parametrize("shared, mode", [(True, "magnetometer"), (False, "static_pose")])
@@ -173,7 +178,7 @@ def test_a_declared_calibration_pose_other_than_zero_is_honoured(shared, mode):
             sensors = {s: SensorStream(r_es[s], am.gyro(r_es[s], 1.0 / am.RATE_HZ)) for s in r_gs}
             recs.append(Recording(movement, movement, 1, t, am.RATE_HZ, sensors, pose))
             truth[movement] = (t, np.rad2deg(q[:, :5]))
-        results[label] = _worst_rmse(recs, truth, CalibrationConfig(), mode, shared)
+        results[label] = _worst_rmse(recs, truth, CALIB, mode, shared)
     assert results["declared"] < 0.05
     assert results["zero"] > 1.0
 
@@ -191,9 +196,9 @@ def test_a_take_not_started_in_the_pose_is_left_out_and_then_measured(caplog):
         sensors = {s: SensorStream(r_es[s], am.gyro(r_es[s], 1.0 / am.RATE_HZ)) for s in r_gs}
         recs.append(Recording(movement, movement, 1, t, am.RATE_HZ, sensors, zero))
         truth[movement] = (t, np.rad2deg(q[:, :5]))
-    assert _worst_rmse(recs, truth, CalibrationConfig(), "magnetometer", True) < 0.05
+    assert _worst_rmse(recs, truth, CALIB, "magnetometer", True) < 0.05
     assert "shoulder_rotation" in caplog.text and "left out" in caplog.text
-    assert _worst_rmse(recs, truth, CalibrationConfig(outlier_deg=90.0), "magnetometer", True) > 5.0
+    assert _worst_rmse(recs, truth, replace(CALIB, outlier_deg=90.0), "magnetometer", True) > 5.0
 
 
 def test_heading_mode_follows_the_magnetometer_and_needs_a_torso():

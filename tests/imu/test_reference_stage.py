@@ -197,12 +197,3 @@ def test_declared_calibration_pose_is_used_and_recorded(subject, tmp_path):
     assert meta["calibration_pose_overrides_deg"] == {"shoulder_rotation": {"EFE": 20.0, "SEIR": 0.0}}
     first = df[df.step == 0]
     np.testing.assert_allclose(first["EFE_deg"], 20.0, atol=0.01)
-
-
-def test_config_defaults_equal_the_conf_file(repo_root):
-    import dataclasses
-
-    from pipeline.imu.reference import ReferenceConfig
-
-    conf = yaml.safe_load((repo_root / "conf/reference/default.yaml").read_text())
-    assert conf == dataclasses.asdict(ReferenceConfig())
