@@ -1,8 +1,8 @@
 # Tremor identification (stage tremor@<subject>; pipeline/tremor/identify.py:
-# TremorIdentificationConfig, defaults equal these values). Schema of its output: docs/tremor.md.
+# TremorIdentificationConfig, its types and checks; the values live here). Schema of its output: docs/tremor.md.
 band_hz: [3.0, 13.0]           # tremor band, Hz
 min_duration_s: 3.0            # a recording shorter than this is an error, s
-welch_segment_s: 4.0           # Welch segment length, s
+welch_segment_s: 4.0           # Welch segment length (shorter recordings: one segment), s
 frequency_step_hz: 0.02        # spectrum grid (zero padding), Hz
 fundamental_halfwidth_hz: 1.0  # band around the dominant frequency whose envelope is the amplitude, Hz
 harmonic_search_hz: 0.6        # the harmonic is sought within this of twice the fundamental, Hz

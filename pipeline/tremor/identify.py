@@ -23,7 +23,7 @@ stands ``min_peak_ratio`` above the band's median; otherwise it reports "no trem
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 
 import numpy as np
 from scipy import signal
@@ -35,27 +35,23 @@ from pipeline.tremor.wrist import WristTremorConfig
 SCHEMA = "tremor/1"
 
 
-def _pair(lo: float, hi: float):
-    return field(default_factory=lambda: [lo, hi])
-
-
 @dataclass
 class TremorIdentificationConfig:
-    """The ``tremor`` section of params.yaml (defaults = conf/tremor/default.yaml)."""
+    """The ``tremor`` section of params.yaml (values: conf/tremor/default.yaml)."""
 
-    band_hz: list[float] = _pair(3.0, 13.0)  # tremor band, Hz
-    min_duration_s: float = 3.0  # a recording shorter than this is an error, s
-    welch_segment_s: float = 4.0  # Welch segment length (shorter recordings: one segment), s
-    frequency_step_hz: float = 0.02  # spectrum grid (zero padding), Hz
-    fundamental_halfwidth_hz: float = 1.0  # half-width of the band around the dominant frequency, Hz
-    harmonic_search_hz: float = 0.6  # the harmonic is sought within this of twice the fundamental, Hz
-    active_fraction: float = 0.2  # tremor on: envelope above this × its 95th percentile ...
-    active_erode_s: float = 0.5  # ... less this at each edge of the stretches, s
-    min_amplitude_deg: float = 0.4  # smaller amplitudes are not tremor, deg
-    min_peak_ratio: float = 10.0  # the band's PSD peak over its median, at least
-    spectrum_max_hz: float = 20.0  # the JSON's spectrum runs from 0 to this, Hz
-    envelope_step_s: float = 0.25  # the JSON's per-recording envelope is sampled at this step, s
-    wrist: WristTremorConfig = field(default_factory=WristTremorConfig)  # the wrist path's own (pipeline/tremor/wrist.py)
+    band_hz: list[float]  # tremor band, Hz
+    min_duration_s: float  # a recording shorter than this is an error, s
+    welch_segment_s: float  # Welch segment length (shorter recordings: one segment), s
+    frequency_step_hz: float  # spectrum grid (zero padding), Hz
+    fundamental_halfwidth_hz: float  # half-width of the band around the dominant frequency, Hz
+    harmonic_search_hz: float  # the harmonic is sought within this of twice the fundamental, Hz
+    active_fraction: float  # tremor on: envelope above this × its 95th percentile ...
+    active_erode_s: float  # ... less this at each edge of the stretches, s
+    min_amplitude_deg: float  # smaller amplitudes are not tremor, deg
+    min_peak_ratio: float  # the band's PSD peak over its median, at least
+    spectrum_max_hz: float  # the JSON's spectrum runs from 0 to this, Hz
+    envelope_step_s: float  # the JSON's per-recording envelope is sampled at this step, s
+    wrist: WristTremorConfig  # the wrist path's own (pipeline/tremor/wrist.py)
 
     def problems(self) -> list[str]:
         lo, hi = self.band_hz

@@ -36,7 +36,7 @@ none is at rest), and ``status`` says why it is not tremor. Schema: docs/tremor.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -48,24 +48,20 @@ from pipeline.tremor.spectral import fundamental, modulation_depth, spectral_pea
 SCHEMA = "tremor-wrist/1"
 
 
-def _pair(lo: float, hi: float):
-    return field(default_factory=lambda: [lo, hi])
-
-
 @dataclass
 class WristTremorConfig:
     """``tremor.wrist`` in params.yaml: what only the wrist path uses (the band, the envelope's
     half-width, the harmonic search and the tremor criterion are ``tremor``'s own)."""
 
-    window_s: float = 4.0  # analysis window, s
-    rest_band_hz: list[float] = _pair(0.5, 3.0)  # voluntary movement's band of the gyro, Hz
-    rest_max_power_deg2_s2: float = 50.0  # at rest: the gyro's power in rest_band_hz at most this, (deg/s)²
-    gravity_lowpass_hz: float = 1.0  # the gravity cue: acceleration low-passed at this, Hz
-    rest_max_tilt_deg: float = 10.0  # at rest: gravity's direction within this of its window mean, deg
-    edge_guard_hz: float = 1.0  # a tremor peak stands above the spectrum this far below the band, Hz
-    envelope_pad_s: float = 2.0  # each window's envelope is filtered with this much of its neighbours, s
-    modulation_min_s: float = 8.0  # the modulation frequency is measured on tremor stretches this long, s
-    modulation_band_hz: list[float] = _pair(0.05, 1.5)  # ... as the envelope's spectral peak in this band, Hz
+    window_s: float  # analysis window, s
+    rest_band_hz: list[float]  # voluntary movement's band of the gyro, Hz
+    rest_max_power_deg2_s2: float  # at rest: the gyro's power in rest_band_hz at most this, (deg/s)²
+    gravity_lowpass_hz: float  # the gravity cue: acceleration low-passed at this, Hz
+    rest_max_tilt_deg: float  # at rest: gravity's direction within this of its window mean, deg
+    edge_guard_hz: float  # a tremor peak stands above the spectrum this far below the band, Hz
+    envelope_pad_s: float  # each window's envelope is filtered with this much of its neighbours, s
+    modulation_min_s: float  # the modulation frequency is measured on tremor stretches this long, s
+    modulation_band_hz: list[float]  # ... as the envelope's spectral peak in this band, Hz
 
     def problems(self) -> list[str]:
         out = [f"wrist.{k} must be > 0, got {getattr(self, k)}" for k in

@@ -10,6 +10,7 @@ import pytest
 from scipy import signal
 
 from pipeline.arm import JOINTS
+from pipeline.config import from_conf
 from pipeline.sim.kinematics import forward_kinematics
 from pipeline.sim.physics import PhysicsConfig
 from pipeline.sim.randomisation import RandomisationConfig, patient_ranges, sample_episode_params
@@ -227,7 +228,7 @@ def test_the_simulated_sensor_shows_the_recorded_wrist_tremor(tmp_path, long_ref
     doc = {**WRIST_DOC, "sensor": {"segment": segment}, **doc}
     env = _wrist_env(tmp_path, long_refs, doc, case="auto", axes=case)
     assert env.case == case and env.tremor.normalise == "fundamental"
-    sim = wrist_document("sim", _simulated_sensor(env, segment), TremorIdentificationConfig())
+    sim = wrist_document("sim", _simulated_sensor(env, segment), from_conf(TremorIdentificationConfig, "tremor"))
     assert sim["tremor"] and sim["windows_tremor"] == sim["windows_total"]
     assert sim["frequency_hz"] == pytest.approx(doc["frequency_hz"], abs=0.05)
     assert sim["amplitude_deg_s"]["mean"] == pytest.approx(doc["amplitude_deg_s"]["mean"], rel=0.02)  # measured −1.1…−0.5 %

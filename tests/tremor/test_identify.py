@@ -2,16 +2,19 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from pipeline.body import D_NOMINAL, I_NOMINAL, K_NOMINAL
+from pipeline.config import from_conf
 from pipeline.tremor.identify import RecordingAngles, TooShort, TremorIdentificationConfig, check_recording, identify, joint_torques
 from pipeline.tremor.spectral import spectral_peak
 
 RATE = 100.0
 BODY = (I_NOMINAL, D_NOMINAL, K_NOMINAL)
-CFG = TremorIdentificationConfig()
+CFG = from_conf(TremorIdentificationConfig, "tremor")  # conf/tremor as shipped
 
 
 def recording(name: str, seconds: float, amplitudes_deg: dict[int, float], f: float = 5.7, harmonic: float = 0.25,
@@ -101,8 +104,8 @@ def test_short_or_slow_recordings_are_refused():
 
 
 def test_config_problems():
-    assert TremorIdentificationConfig(band_hz=[13.0, 3.0]).problems()
-    assert TremorIdentificationConfig(active_fraction=1.5).problems()
+    assert replace(CFG, band_hz=[13.0, 3.0]).problems()
+    assert replace(CFG, active_fraction=1.5).problems()
     assert not CFG.problems()
 
 

@@ -4,16 +4,16 @@ from __future__ import annotations
 
 import json
 
-from pipeline.tremor.identify import TremorIdentificationConfig, identify
+from pipeline.tremor.identify import identify
 from pipeline.tremor.section import tremor_section
 from pipeline.tremor.wrist import wrist_document
-from tests.tremor.test_identify import BODY, recording
+from tests.tremor.test_identify import BODY, CFG, recording
 from tests.tremor.test_wrist import swing, wrist
 
 
 def test_section_has_a_table_and_a_figure_per_subject(tmp_path):
-    docs = {"p1": identify([recording("r", 8.0, {3: 2.0})], BODY, TremorIdentificationConfig()),
-            "calm": identify([recording("r", 8.0, {})], BODY, TremorIdentificationConfig())}  # fmt: skip
+    docs = {"p1": identify([recording("r", 8.0, {3: 2.0})], BODY, CFG),
+            "calm": identify([recording("r", 8.0, {})], BODY, CFG)}  # fmt: skip
     paths = []
     for name, doc in docs.items():
         paths.append(tmp_path / f"{name}.json")
@@ -33,7 +33,7 @@ def test_no_documents_no_section(tmp_path):
 
 def _wrist_doc(name: str, gyr_deg_s) -> dict:
     return wrist_document(name, [wrist(16.0, gyr_deg_s, name="rest_1"), wrist(12.0, gyr_deg_s, name="posture", seed=1)],
-                          TremorIdentificationConfig(), {"id": "w", "segment": "wrist"})
+                          CFG, {"id": "w", "segment": "wrist"})
 
 
 def test_a_wrist_subject_has_a_table_per_recording_and_its_spectrum(tmp_path):
@@ -57,7 +57,7 @@ def test_a_wrist_subject_has_a_table_per_recording_and_its_spectrum(tmp_path):
 
 
 def test_a_subject_with_both_paths_shows_both(tmp_path):
-    doc = {"subject": "both", "source": "truth", **identify([recording("r", 8.0, {3: 2.0})], BODY, TremorIdentificationConfig()),
+    doc = {"subject": "both", "source": "truth", **identify([recording("r", 8.0, {3: 2.0})], BODY, CFG),
            "wrist": _wrist_doc("both", swing(5.7, 60.0))}
     (tmp_path / "both.json").write_text(json.dumps(doc))
     text, figures = tremor_section([tmp_path / "both.json"], tmp_path / "reports")
