@@ -26,17 +26,29 @@ import argparse
 import logging
 import sys
 
-from pipeline.config import load_params
+from pipeline.body import AnatomyConfig, BodyConfig
+from pipeline.config import load_params, section, typed
+from pipeline.errors import ConfigError
+from pipeline.imu.reference import ReferenceConfig
 from pipeline.io import write_json
 from pipeline.stages import _cli
+from pipeline.tremor.identify import TremorIdentificationConfig
 from pipeline.tremor.subject import subject_tremor
 
 log = logging.getLogger("pipeline.tremor")
 
 
 def tremor(args: argparse.Namespace) -> None:
+    params, src = load_params(args.params), args.params
+    cfg = typed(TremorIdentificationConfig, section(params, "tremor", src), src, "tremor")
+    if problems := cfg.problems():
+        raise ConfigError(src, "tremor: " + "; ".join(problems))
+    ref_cfg = typed(ReferenceConfig, section(params, "reference", src), src, "reference")
+    ref_cfg.check(src)
+    anatomy = typed(AnatomyConfig, section(params, "sim.anatomy", src), src, "sim.anatomy")
+    model = typed(BodyConfig, section(params, "sim.body", src), src, "sim.body")
     doc, paths = subject_tremor(args.subject, args.raw / args.subject, args.imu, args.orientation,
-                                load_params(args.params), args.params)
+                                cfg, ref_cfg, anatomy, model, src)
     out = args.out / f"{args.subject}.json"
     write_json(doc, out)
     if paths.joints:

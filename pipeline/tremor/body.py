@@ -1,9 +1,9 @@
 """The subject's arm as the tremor torque τ = I·q̈ + D·q̇ + K·q sees it.
 
-``body_matrices(spec, sim, source)``: (I kg·m², D N·m·s/rad, K N·m/rad) [7, 7] of the simulation's
-anatomy (``sim.anatomy``), the inertia scaled by the subject's mass and squared arm length relative
-to the model's (``sim.body.mass``, ``pipeline.arm``'s segment lengths) where subject.yaml's
-``body`` gives them; damping and stiffness stay the model's.
+``body_matrices(spec, anatomy, model, source)``: (I kg·m², D N·m·s/rad, K N·m/rad) [7, 7] of the
+simulation's anatomy (``sim.anatomy``), the inertia scaled by the subject's mass and squared arm
+length relative to the model's (``sim.body.mass``, ``pipeline.arm``'s segment lengths) where
+subject.yaml's ``body`` gives them; damping and stiffness stay the model's.
 """
 
 from __future__ import annotations
@@ -14,7 +14,6 @@ import numpy as np
 
 from pipeline import arm
 from pipeline.body import AnatomyConfig, BodyConfig
-from pipeline.config import typed
 from pipeline.errors import ConfigError
 from pipeline.imu.formats import SubjectSpec
 
@@ -31,11 +30,10 @@ def inertia_scale(spec: SubjectSpec, model_mass_kg: float) -> float:
     return scale
 
 
-def body_matrices(spec: SubjectSpec, sim: dict, source: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(I, D, K) [7, 7] of the subject's arm (module docstring); ConfigError naming ``source`` for a
-    bad ``sim.anatomy`` or ``sim.body``."""
-    anatomy = typed(AnatomyConfig, sim.get("anatomy"), source, "sim.anatomy")
-    model = typed(BodyConfig, sim.get("body"), source, "sim.body")
+def body_matrices(spec: SubjectSpec, anatomy: AnatomyConfig, model: BodyConfig,
+                  source: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(I, D, K) [7, 7] of the subject's arm (module docstring) from ``sim.anatomy`` and
+    ``sim.body`` (``model``); ConfigError naming ``source`` for matrices that are not symmetric 7×7."""
     try:
         inertia, damping, stiffness = anatomy.matrices()
     except ValueError as exc:

@@ -1,14 +1,14 @@
 """A subject's identified tremor: the document of ``processed/tremor/<subject>.json`` (docs/tremor.md).
 
-``subject_tremor(subject, raw_dir, imu_dir, ori_dir, params, source)`` runs the paths the subject's
-sensors allow (``pipeline.tremor.sensors.tremor_paths``):
+``subject_tremor(subject, raw_dir, imu_dir, ori_dir, cfg, ref_cfg, anatomy, model, source)`` runs
+the paths the subject's sensors allow (``pipeline.tremor.sensors.tremor_paths``):
 
 * the joint path (schema ``tremor/1``, ``joint_document``): the full-rate joint angles
   (``pipeline.tremor.angles``: the reference stage's calibration and decomposition of the fused
   orientations, or ``*.truth.csv``), every recording checked long and fast enough (a DataError
   naming it otherwise), the model's anatomy scaled to the subject's body (``pipeline.tremor.body``)
-  and the tremor identified (``pipeline.tremor.identify``; parameters ``tremor``, ``reference``,
-  ``sim.anatomy``, ``sim.body`` of ``params``);
+  and the tremor identified (``pipeline.tremor.identify``; the typed sections ``tremor``,
+  ``reference``, ``sim.anatomy``, ``sim.body``, which the stage parses and checks);
 * the wrist path (schema ``tremor-wrist/1``, ``distal_document``): ``pipeline.tremor.wrist`` on
   every recording of the ingest table, whatever its task (parameters ``tremor`` and
   ``tremor.wrist``), with a wrist (else hand) sensor;
@@ -22,8 +22,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from pipeline.config import section, typed
-from pipeline.errors import ConfigError, DataError
+from pipeline.body import AnatomyConfig, BodyConfig
+from pipeline.errors import DataError
 from pipeline.imu.formats import SUBJECT_FILE, SubjectSpec, load_subject
 from pipeline.imu.ingest import read_imu_table
 from pipeline.imu.reference import ReferenceConfig
@@ -35,17 +35,17 @@ from pipeline.tremor.wrist import wrist_document
 
 
 def joint_document(subject: str, raw_dir: Path, imu_dir: Path, ori_dir: Path, spec: SubjectSpec,
-                   cfg: TremorIdentificationConfig, params: dict[str, Any], source: str | Path) -> dict[str, Any]:
-    """The joint path's document (schema tremor/1) of ``subject`` (module docstring)."""
-    ref_cfg = typed(ReferenceConfig, section(params, "reference", source), source, "reference")
-    ref_cfg.check(source)
+                   cfg: TremorIdentificationConfig, ref_cfg: ReferenceConfig, anatomy: AnatomyConfig,
+                   model: BodyConfig, source: str | Path) -> dict[str, Any]:
+    """The joint path's document (schema tremor/1) of ``subject`` (module docstring); ``source``:
+    the parameter file, named in errors about ``anatomy``."""
     kind, recs = subject_recording_angles(subject, raw_dir, imu_dir, ori_dir, ref_cfg, spec.sample_rate_hz)
     for rec, path in recs:
         try:
             check_recording(len(rec.q_deg), rec.rate_hz, cfg)
         except TooShort as exc:
             raise DataError(path, str(exc)) from None
-    body = body_matrices(spec, section(params, "sim", source), source)
+    body = body_matrices(spec, anatomy, model, source)
     return {"subject": subject, "source": kind, **identify([r for r, _ in recs], body, cfg)}
 
 
@@ -62,19 +62,18 @@ def distal_document(subject: str, imu_dir: Path, spec: SubjectSpec, segment: str
     return wrist_document(subject, recs, cfg, sensor_of(meta, segment))
 
 
-def subject_tremor(subject: str, raw_dir: Path, imu_dir: Path, ori_dir: Path, params: dict[str, Any],
+def subject_tremor(subject: str, raw_dir: Path, imu_dir: Path, ori_dir: Path, cfg: TremorIdentificationConfig,
+                   ref_cfg: ReferenceConfig, anatomy: AnatomyConfig, model: BodyConfig,
                    source: str | Path = "params.yaml") -> tuple[dict[str, Any], TremorPaths]:
     """(the tremor document, the paths run) of ``subject`` (module docstring); ``raw_dir``:
-    ``raw/<subject>``; ``imu_dir``, ``ori_dir``: the ingest and fuse outputs."""
-    cfg = typed(TremorIdentificationConfig, section(params, "tremor", source), source, "tremor")
-    if problems := cfg.problems():
-        raise ConfigError(source, "tremor: " + "; ".join(problems))
+    ``raw/<subject>``; ``imu_dir``, ``ori_dir``: the ingest and fuse outputs; ``source``: the
+    parameter file (named in errors)."""
     spec = load_subject(raw_dir)
     paths = tremor_paths(spec.segments)
     if not paths.joints and paths.distal is None:
         raise DataError(raw_dir / SUBJECT_FILE, f"no sensor the tremor stage can read (segments {', '.join(spec.segments) or 'none'}): "
                                                 "it needs upper_arm and forearm sensors (joint angles) or a wrist or hand sensor")
-    doc = joint_document(subject, raw_dir, imu_dir, ori_dir, spec, cfg, params, source) if paths.joints else None
+    doc = joint_document(subject, raw_dir, imu_dir, ori_dir, spec, cfg, ref_cfg, anatomy, model, source) if paths.joints else None
     wrist = distal_document(subject, imu_dir, spec, paths.distal, cfg) if paths.distal else None
     if doc is not None and wrist is not None:
         doc["wrist"] = wrist
