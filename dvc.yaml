@@ -129,6 +129,7 @@ stages:
         - dvclive/${item}.json      # training steps/s, reported beside the headline
         - processed/reference
         - processed/tremor
+        - pipeline/agent              # the agent section is typed with the training run's (train/config.py)
         - pipeline/arm.py
         - pipeline/body.py
         - pipeline/config.py
@@ -209,6 +210,7 @@ stages:
       - dvclive                     # the training curves (pipeline/evaluate/curves.py)
       - conf                        # the header's comparison with experiment=paper
       - processed/tremor            # the subjects' identified tremor (pipeline/tremor/section.py)
+      - pipeline/agent
       - pipeline/arm.py
       - pipeline/body.py
       - pipeline/config.py

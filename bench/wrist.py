@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from pipeline.body import D_NOMINAL, I_NOMINAL, K_NOMINAL
+from pipeline.body import AnatomyConfig
 from pipeline.config import PARAMS_FILE, from_conf, load_typed
 from pipeline.imu import virtual_subject as vs
 from pipeline.imu import virtual_wrist as vw
@@ -265,7 +265,7 @@ def joint_path_bias(f: float, depth: float, seed: int, cfg: TremorIdentification
             q = vs.joint_angles_deg(plan, t) + dq + rng.normal(0, 0.05, dq.shape)
             recs.append(RecordingAngles(f"{movement}_{take}", movement, take, rate, q))
             on.append(mod[e >= 1 - 1e-9])
-    doc = identify(recs, (I_NOMINAL, D_NOMINAL, K_NOMINAL), cfg)
+    doc = identify(recs, from_conf(AnatomyConfig, "sim.anatomy").matrices(), cfg)  # the nominal body
     mean_mod = float(np.mean(np.concatenate(on)))
     errors = [doc["joints"][j]["amplitude_deg"] / (a * mean_mod) - 1 for j, a in tremor.amplitudes.items()]
     return max(errors, key=abs)

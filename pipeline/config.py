@@ -58,6 +58,14 @@ def shipped(dotted: str = "", overrides: Sequence[str] = (), conf_dir: Path = CO
     return copy.deepcopy(section(params, dotted, conf_dir) if dotted else params)
 
 
+def overlay(base: dict[str, Any], changes: dict[str, Any] | None) -> dict[str, Any]:
+    """``base`` with the nested mapping ``changes`` written over it (lists and other values replace)."""
+    out = dict(base)
+    for key, value in (changes or {}).items():
+        out[key] = overlay(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
+
+
 def from_conf(cls: type[T], dotted: str, overrides: Sequence[str] = (), conf_dir: Path = CONF_DIR) -> T:
     """Typed section ``dotted`` as ``conf/`` ships it (with Hydra ``overrides``): the defaults."""
     return typed(cls, shipped(dotted, overrides, conf_dir), conf_dir, dotted)

@@ -26,6 +26,7 @@ from pipeline.evaluate.config import EvaluateConfig
 from pipeline.evaluate.curves import training_section
 from pipeline.evaluate.run import read_evaluation
 from pipeline.io import atomic_dir
+from pipeline.study.config import study_config
 from pipeline.study.report import report_section as study_section
 from pipeline.tremor.section import tremor_section
 
@@ -83,7 +84,8 @@ def write_report(params: dict[str, Any], root: Path = Path("."), source: str | P
     when ``cases`` is)."""
     cases = list(section(params, "cases", source))
     evaluate = typed(EvaluateConfig, section(params, "evaluate", source), source, "evaluate")
-    setup = provenance.describe(params, root)
+    study = study_config(params, source)
+    setup = provenance.describe(params, root)  # what the run's params.yaml changes against the paper's
 
     with atomic_dir(root / "reports") as out:
         out.chmod(0o755)
@@ -99,8 +101,8 @@ def write_report(params: dict[str, Any], root: Path = Path("."), source: str | P
         tremor_docs = sorted((root / "processed" / "tremor").glob("*.json"))
         if tremor_docs:  # the subjects' identified tremor (pipeline.tremor.section)
             text = text.rstrip("\n") + "\n\n" + tremor_section(tremor_docs, out, metrics)[0]
-        study = study_section(params, root, out, source, study_sweep)
-        if study:  # every case × observation mode (pipeline.study.report)
-            text = text.rstrip("\n") + "\n\n" + study
+        study_text = study_section(study, evaluate.controllers, root, out, study_sweep)
+        if study_text:  # every case × observation mode (pipeline.study.report)
+            text = text.rstrip("\n") + "\n\n" + study_text
         (out / "report.md").write_text(text)
     return R.headline_table(metrics, setup.layout) if metrics else ""

@@ -10,8 +10,9 @@ from typing import Any, TypeVar
 import numpy as np
 
 from pipeline.agent.config import TD7Config
-from pipeline.config import from_conf, shipped
+from pipeline.config import from_conf, overlay, shipped
 from pipeline.sim.env_config import SimParts, sim_parts
+from pipeline.sim.physics import PhysicsConfig
 
 T = TypeVar("T")
 
@@ -21,14 +22,6 @@ I_NOMINAL, D_NOMINAL, K_NOMINAL = PHYSICS.anatomy.matrices()
 NOMINAL = (I_NOMINAL, D_NOMINAL, K_NOMINAL)
 MAX_TREMOR_TORQUE = np.asarray(PHYSICS.tremor.max_torque, dtype=float)  # N·m per axis
 HAND_LENGTH = PHYSICS.body.hand_length  # m
-
-
-def overlay(base: dict[str, Any], changes: dict[str, Any] | None) -> dict[str, Any]:
-    """``base`` with the nested mapping ``changes`` written over it (lists and values replace)."""
-    out = dict(base)
-    for key, value in (changes or {}).items():
-        out[key] = overlay(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
-    return out
 
 
 def sim_section(changes: dict[str, Any] | None = None, overrides: Sequence[str] = ()) -> dict[str, Any]:
@@ -49,3 +42,39 @@ def config(cls: type[T], dotted: str, overrides: Sequence[str] = (), **changes: 
 def td7_config(**changes: Any) -> TD7Config:
     """The original TD7's hyper-parameters (conf/agent/td7.yaml) with ``changes``."""
     return config(TD7Config, "agent", ["agent=td7"], **changes)
+
+
+#: Where each configuration class lives in the composed configuration.
+SECTIONS: dict[type, str] = {}
+
+
+def _sections() -> dict[type, str]:
+    if not SECTIONS:
+        from pipeline.body import AnatomyConfig, BodyConfig
+        from pipeline.evaluate.config import EvaluateConfig
+        from pipeline.sim.env_config import EnvConfig
+        from pipeline.sim.observation import ObservationConfig
+        from pipeline.sim.randomisation import RandomisationConfig, RandomisationRanges
+        from pipeline.sim.reward import RelativeRewardConfig, RewardConfig
+        from pipeline.sim.reward_paper import PaperRewardConfig
+        from pipeline.sim.tremor import TremorConfig
+        from pipeline.study.config import StudyConfig
+        from pipeline.train.config import TrainConfig
+
+        SECTIONS.update({
+            AnatomyConfig: "sim.anatomy", BodyConfig: "sim.body", EnvConfig: "sim.env",
+            ObservationConfig: "sim.env.observation", RewardConfig: "sim.env.reward",
+            RelativeRewardConfig: "sim.env.reward.relative", PaperRewardConfig: "sim.env.reward.paper",
+            TremorConfig: "sim.tremor", RandomisationConfig: "sim.randomisation",
+            RandomisationRanges: "sim.randomisation.train", EvaluateConfig: "evaluate", TrainConfig: "train",
+            StudyConfig: "study",
+        })
+    return SECTIONS
+
+
+def shipped_config(cls: type[T], overrides: Sequence[str] = (), **changes: Any) -> T:
+    """``cls``'s section as shipped (``SECTIONS``; the physics: ``sim`` less ``env``), with ``changes``."""
+    if cls is PhysicsConfig:
+        base = sim_parts(shipped("sim", overrides)).physics
+        return dataclasses.replace(base, **changes) if changes else base  # type: ignore[return-value]
+    return config(cls, _sections()[cls], overrides, **changes)

@@ -84,3 +84,43 @@ def test_dvc_hydra_composition_matches_params_yaml(tmp_path):
     out = tmp_path / "params.yaml"
     compose_and_dump(out, str(CONF_DIR), None, "config", str(tmp_path), [])
     assert yaml.safe_load(out.read_text()) == load_params(PARAMS_FILE)
+
+
+def _typed_sections(params: dict) -> dict[str, object]:
+    """Every section of ``params`` as the stages type it."""
+    from pipeline.imu.ekf import FusionConfig
+    from pipeline.imu.ingest import IngestConfig
+    from pipeline.imu.reference import ReferenceConfig
+    from pipeline.study.config import study_params
+    from pipeline.tremor.identify import TremorIdentificationConfig
+
+    p = study_params(params)
+    return {"ingest": typed(IngestConfig, params["ingest"]), "fusion": typed(FusionConfig, params["fusion"]),
+            "reference": typed(ReferenceConfig, params["reference"]),
+            "tremor": typed(TremorIdentificationConfig, params["tremor"]),
+            "sim": p.sim, "agent": p.agent, "train": p.train, "evaluate": p.evaluate, "study": p.study}
+
+
+def _dataclasses_in(obj: object) -> set[type]:
+    if dataclasses.is_dataclass(obj):
+        return {type(obj)} | {c for f in dataclasses.fields(obj) for c in _dataclasses_in(getattr(obj, f.name))}
+    if isinstance(obj, (list, tuple)):
+        return {c for x in obj for c in _dataclasses_in(x)}
+    return set()
+
+
+@pytest.mark.parametrize("overrides", [[], ["experiment=paper"], ["experiment=wrist_patient"]])
+def test_the_values_live_in_conf_alone_and_the_types_cover_every_key(overrides):
+    """No configuration dataclass holds a default, and every key of the composition is a typed field."""
+    from pipeline.sim.env_config import sim_section
+
+    params = compose(overrides)
+    sections = _typed_sections(params)
+    classes = {c for s in sections.values() for c in _dataclasses_in(s)}
+    assert len(classes) > 25
+    with_defaults = sorted(f"{c.__name__}.{f.name}" for c in classes for f in dataclasses.fields(c)
+                           if f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING)
+    assert not with_defaults, f"defaults belong in conf/, not in the dataclasses: {with_defaults}"
+    for name, typed_section in sections.items():
+        as_dict = sim_section(typed_section) if name == "sim" else dataclasses.asdict(typed_section)
+        assert as_dict == params[name], f"section {name}: conf/ and its types differ"

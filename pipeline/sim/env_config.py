@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pipeline.config import CONF_DIR, PARAMS_FILE, shipped, typed
+from pipeline.config import CONF_DIR, PARAMS_FILE, overlay, shipped, typed
 from pipeline.errors import ConfigError
 from pipeline.sim.baselines import BASELINE_OF_MODE, OBSERVATION_NEEDED
 from pipeline.sim.observation import ObservationConfig
@@ -88,6 +88,16 @@ def sim_section(parts: SimParts) -> dict[str, Any]:
     """``parts`` as the ``sim`` section of params.yaml (its keys in params.yaml's order)."""
     physics = dataclasses.asdict(parts.physics)
     return {"exo": physics.pop("exo"), "env": dataclasses.asdict(parts.env), **physics}
+
+
+def sim_with(changes: Any = None) -> SimParts:
+    """The environment's configuration as a library user gives it: ``SimParts`` as it is; a mapping,
+    all or part of the ``sim`` section, written over the section as ``conf/`` ships it (``{"env":
+    {"observation": {"mode": "sensor"}}}``); None: as shipped. The stages type params.yaml's
+    complete section with ``sim_parts`` instead, so that a missing key there is an error."""
+    if isinstance(changes, SimParts):
+        return changes
+    return sim_parts(overlay(shipped("sim"), changes), CONF_DIR)
 
 
 def sim_parts(sim_cfg: Any = None, source: str | Path = PARAMS_FILE) -> SimParts:

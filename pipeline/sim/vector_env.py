@@ -6,8 +6,9 @@ Factory (used by training and evaluation)::
                     assignment=None, autoreset_mode="SameStep", render_mode=None) -> TremorExoVectorEnv
 
 ``references``: a list of ``Reference`` (``pipeline.sim.references.load_references``), or paths;
-``sim_cfg``: the ``sim`` section of ``params.yaml`` (a dict, or ``SimParts``,
-``pipeline.sim.env_config``); ``ranges``: ``"train" | "test"`` randomisation ranges (docs/model.md
+``sim_cfg``: ``SimParts`` (``pipeline.sim.env_config``), or a mapping written over the ``sim``
+section as conf/ ships it (``sim_with``: all of params.yaml's section, or only what changes; None:
+as shipped); ``ranges``: ``"train" | "test"`` randomisation ranges (docs/model.md
 §4); ``seed``: the seed of every episode's randomisation; ``case``: tremor axes, e.g.
 ``"SAA-EFE"`` (default ``sim.env.tremor_axes``); ``assignment``: how recordings are given to envs —
 ``"random"`` (each episode draws one, from its episode rng: training), ``"cyclic"`` (env i's e-th
@@ -77,7 +78,7 @@ from pipeline.arm import N_JOINTS
 from pipeline.sim.actions import make_action_map, residual_authority
 from pipeline.sim.allocation import tremor_axis_weights
 from pipeline.sim.autoreset import make_autoreset
-from pipeline.sim.env_config import ASSIGNMENTS, EnvConfig, SimParts, sim_parts
+from pipeline.sim.env_config import ASSIGNMENTS, EnvConfig, SimParts, sim_with
 from pipeline.sim.exo import CableExo
 from pipeline.sim.observation import ObservationBuffer
 from pipeline.sim.observe import make_observation_mode
@@ -328,4 +329,4 @@ def make_vector_env(
     if isinstance(references, (str, Path)) or (references and not isinstance(references[0], Reference)):
         references = load_references(references)  # type: ignore[arg-type]
     refs = list(references)  # type: ignore[arg-type]
-    return TremorExoVectorEnv(refs, num_envs or len(refs), sim_parts(sim_cfg), ranges, seed, case, assignment, **kwargs)
+    return TremorExoVectorEnv(refs, num_envs or len(refs), sim_with(sim_cfg), ranges, seed, case, assignment, **kwargs)

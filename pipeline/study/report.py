@@ -19,10 +19,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from pipeline.config import section  # noqa: E402
 from pipeline.evaluate import report as R  # noqa: E402
 from pipeline.study.collect import Variant, study_variants, sweep_variants  # noqa: E402
-from pipeline.study.config import study_config  # noqa: E402
+from pipeline.study.config import StudyConfig  # noqa: E402
 
 BASELINES = ("oracle", "classical", "predictive")  # those evaluated are shown
 #: TD7 with the paper's observation removes at least this share of the oracle's reduction (single axis).
@@ -225,16 +224,15 @@ def study_section(variants: Mapping[str, Variant], out_dir: Path, controllers: S
     return "\n".join(lines)
 
 
-def report_section(params: Mapping[str, Any], root: Path, out_dir: Path, source: str | Path = "params.yaml",
+def report_section(study: StudyConfig, controllers: Sequence[str], root: Path, out_dir: Path,
                    sweep_dir: Path | None = None) -> str:
     """The study section of the report (empty when there is no study): from ``sweep_dir``'s jobs when
-    given (``pipeline.study.collect.sweep_variants``), else from the DVC study's outputs below ``root``."""
-    controllers = list(section(dict(params), "evaluate.controllers", source))
+    given (``pipeline.study.collect.sweep_variants``), else from the DVC study's outputs below ``root``
+    (``study.observations`` × ``study.cases``); ``controllers``: ``evaluate.controllers``."""
     if sweep_dir is not None:
         variants = sweep_variants(sweep_dir)
     else:
-        cfg = study_config(dict(params), source)
-        if not cfg.observations:
+        if not study.observations:
             return ""
-        variants = study_variants(root, cfg.observations, cfg.cases)
-    return study_section(variants, out_dir, controllers)
+        variants = study_variants(root, study.observations, study.cases)
+    return study_section(variants, out_dir, list(controllers))

@@ -8,6 +8,7 @@ import pytest
 import torch
 from .evalproject import MOVEMENTS, N_STEPS, SEEDS, SUBJECT, TRAINING_STEPS_PER_S, small_params, write_params
 
+from tests.shipped import shipped_config
 from pipeline.config import compose
 
 torch.set_num_threads(1)
@@ -24,7 +25,7 @@ def project(tmp_path_factory) -> Path:
 
     root = tmp_path_factory.mktemp("project")
     path = make_reference_parquet(root / "processed" / "reference", SUBJECT, MOVEMENTS, takes=1, n_steps=N_STEPS)
-    env = rollout.make_env(load_references([path]), compose()["sim"], "EFE", EvaluateConfig())
+    env = rollout.make_env(load_references([path]), compose()["sim"], "EFE", shipped_config(EvaluateConfig))
     write_dummy_models(root / "models", "EFE", env.single_observation_space.shape[0], env.f_max, seeds=SEEDS)
     env.close()
     return root

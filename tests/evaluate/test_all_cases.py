@@ -8,6 +8,7 @@ import pytest
 from .dummy import write_dummy_models
 from .evalproject import SUBJECT, write_params
 
+from tests.shipped import shipped_config
 from pipeline.config import compose
 from pipeline.evaluate import rollout
 from pipeline.evaluate.config import EvaluateConfig
@@ -24,7 +25,7 @@ def test_all_fifteen_cases_evaluate_and_report_with_paper_settings(tmp_path):
     params["evaluate"].update({"episodes_per_recording": 1, "gif_frames": 0, "bootstrap_reps": 200})  # the reduced budget
     params["train"]["seeds"] = [0]
     path = make_reference_parquet(tmp_path / "processed" / "reference", SUBJECT, ("elbow_flexion",), takes=1, n_steps=40)
-    env = rollout.make_env(load_references([path]), params["sim"], "EFE", EvaluateConfig())
+    env = rollout.make_env(load_references([path]), params["sim"], "EFE", shipped_config(EvaluateConfig))
     for case in params["cases"]:  # untrained, random controllers in the trained format
         write_dummy_models(tmp_path / "models", case, env.single_observation_space.shape[0], env.f_max, seeds=[0])
     env.close()

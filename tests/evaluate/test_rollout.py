@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
+from tests.shipped import shipped_config
 from pipeline.config import compose, typed
 from pipeline.errors import ConfigError
 from pipeline.evaluate import rollout
@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def _episodes(name, references, project, sim, episodes=1, case="EFE"):
-    cfg = EvaluateConfig()
+    cfg = shipped_config(EvaluateConfig)
     env = rollout.make_env(references, sim_for(name, sim), case, cfg)
     try:
         ctrl = build_controller(name, env, case, project / "models", train_seed=0 if name == "td7" else None)
@@ -69,7 +69,7 @@ def test_hand_reference_is_the_hand_on_the_reference_pose(runs):
 
 
 def test_torchscript_controller_maps_newtons_to_actions(project, references, sim):
-    env = rollout.make_env(references, sim_for("td7", sim), "EFE", EvaluateConfig())
+    env = rollout.make_env(references, sim_for("td7", sim), "EFE", shipped_config(EvaluateConfig))
     ctrl = TorchScriptController(model_path(project / "models", "EFE", 0), env.single_observation_space.shape[0], env.f_max)
     obs, _ = env.reset(seed=1)
     actions = ctrl.act(obs, env)
@@ -98,13 +98,11 @@ def test_corrupt_model_is_a_clear_error(tmp_path):
         TorchScriptController(model_path(tmp_path, "EFE", 0), 80, np.full(7, 40.0))
 
 
-def test_config_defaults_equal_conf_yaml_and_unknown_keys_fail():
-    conf = yaml.safe_load((ROOT / "conf" / "evaluate" / "default.yaml").read_text())
-    assert typed(EvaluateConfig, conf) == EvaluateConfig()
+def test_unknown_keys_and_unknown_controllers_fail():
     with pytest.raises(ConfigError, match="episodes_per_recordin"):
         typed(EvaluateConfig, {"episodes_per_recordin": 3})
     with pytest.raises(ConfigError, match="controllers"):
-        EvaluateConfig(controllers=["td7", "pid"])
+        shipped_config(EvaluateConfig, controllers=["td7", "pid"])
 
 
 def test_experiment_paper_evaluates_100_episodes_on_all_15_cases():

@@ -9,6 +9,7 @@ import pandas as pd
 import pytest
 from .evalproject import SEEDS, TRAINING_STEPS_PER_S, small_params, write_params
 
+from tests.shipped import shipped_config
 from pipeline.stages import evaluate as evaluate_stage
 from pipeline.stages import report as report_stage
 
@@ -154,7 +155,7 @@ def _patient_project(project, root):
     params["cases"] = ["auto"]
     params["sim"]["tremor"].update({"source": "patient", "patient": "p1", "patient_dir": str(root / "processed" / "tremor")})
     refs = load_references(root / "processed" / "reference" / "virtual_01.parquet")
-    env = rollout.make_env(refs, params["sim"], "auto", EvaluateConfig())
+    env = rollout.make_env(refs, params["sim"], "auto", shipped_config(EvaluateConfig))
     for seed in SEEDS:
         for variant in ("", "generic"):
             write_dummy_model(root / "models", "auto", env.single_observation_space.shape[0], env.f_max, seed=seed,

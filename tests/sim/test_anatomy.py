@@ -8,7 +8,7 @@ from scipy.integrate import solve_ivp
 
 from pipeline.arm import JOINTS
 from pipeline.body import AnatomyConfig
-from tests.shipped import D_NOMINAL, I_NOMINAL, K_NOMINAL
+from tests.shipped import D_NOMINAL, I_NOMINAL, K_NOMINAL, NOMINAL, shipped_config
 from pipeline.sim.anatomy import (
     JointDynamics,
     continuous_system,
@@ -91,7 +91,7 @@ def test_state_is_carried_from_step_to_step():
 
 def test_batched_step_equals_per_environment_step_and_set_rediscretises_only_given_envs():
     rng = np.random.default_rng(0)
-    I, D, K = sample_anatomy(rng, (0.9, 1.1), 5)
+    I, D, K = sample_anatomy(rng, (0.9, 1.1), 5, NOMINAL)
     dyn = JointDynamics(0.025, I, D, K)
     x = rng.normal(size=(5, 14))
     tau = rng.normal(size=(5, 7))
@@ -107,7 +107,7 @@ def test_batched_step_equals_per_environment_step_and_set_rediscretises_only_giv
 
 def test_element_noise_is_symmetric_within_range_and_keeps_matrices_positive_definite():
     rng = np.random.default_rng(1)
-    mats = sample_anatomy(rng, (0.9, 1.1), 2000)
+    mats = sample_anatomy(rng, (0.9, 1.1), 2000, NOMINAL)
     for m, nominal in zip(mats, (I_NOMINAL, D_NOMINAL, K_NOMINAL)):
         np.testing.assert_array_equal(m, np.swapaxes(m, 1, 2))
         nz = nominal != 0
@@ -118,7 +118,7 @@ def test_element_noise_is_symmetric_within_range_and_keeps_matrices_positive_def
 
 
 def test_anatomy_config_defaults_are_the_nominal_matrices_and_bad_shapes_are_rejected():
-    for got, want in zip(AnatomyConfig().matrices(), (I_NOMINAL, D_NOMINAL, K_NOMINAL)):
+    for got, want in zip(shipped_config(AnatomyConfig).matrices(), (I_NOMINAL, D_NOMINAL, K_NOMINAL)):
         np.testing.assert_array_equal(got, want)
     with pytest.raises(ValueError, match="inertia"):
-        AnatomyConfig(inertia=[[1.0, 2.0], [3.0, 4.0]]).matrices()
+        shipped_config(AnatomyConfig, inertia=[[1.0, 2.0], [3.0, 4.0]]).matrices()

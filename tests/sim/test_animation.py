@@ -10,6 +10,7 @@ import pybullet
 import pytest
 from PIL import Image
 
+from tests.shipped import shipped_config
 from pipeline.evaluate import rollout
 from pipeline.evaluate.animation import Layout, episode_frames, write_gif
 from pipeline.evaluate.config import EvaluateConfig
@@ -33,7 +34,7 @@ def episode(tmp_path_factory, sim):
     """The oracle's episode on a synthetic elbow-flexion recording."""
     path = make_reference_parquet(tmp_path_factory.mktemp("ref"), movements=("elbow_flexion",), takes=1, n_steps=40)
     refs = load_references([path])
-    env = rollout.make_env(refs, sim, "EFE", EvaluateConfig())
+    env = rollout.make_env(refs, sim, "EFE", shipped_config(EvaluateConfig))
     (ep,) = rollout.run_round(env, make_controller("oracle", env), 10_000, "oracle", "EFE", 0, refs)
     env.close()
     return ep
@@ -41,7 +42,7 @@ def episode(tmp_path_factory, sim):
 
 @pytest.fixture(scope="module")
 def frames(episode, sim):
-    cfg = EvaluateConfig(gif_frames=FRAMES)
+    cfg = shipped_config(EvaluateConfig, gif_frames=FRAMES)
     return animation_frames(episode, sim, cfg)
 
 
@@ -52,7 +53,7 @@ def _is_cable_colour(img: np.ndarray) -> np.ndarray:
 
 
 def test_gif_of_the_evaluation_is_at_least_640_by_480_with_one_frame_per_step_and_small(frames, tmp_path):
-    cfg = EvaluateConfig()
+    cfg = shipped_config(EvaluateConfig)
     assert (cfg.gif_width, cfg.gif_height) == (640, 480)
     assert len(frames) == FRAMES and all(f.shape == (480, 640, 3) and f.dtype == np.uint8 for f in frames)
     path = tmp_path / "arm.gif"
@@ -67,7 +68,7 @@ def test_gif_of_the_evaluation_is_at_least_640_by_480_with_one_frame_per_step_an
 def test_frames_show_the_loaded_cables_only_on_the_exoskeleton_side(episode, sim):
     layout = Layout(640, 480)
     pw, ph = layout.panel
-    f_max = CableExo(sim.physics.exo).f_max
+    f_max = CableExo(sim.physics.exo, sim.physics.body.hand_length).f_max
     full = dataclasses.replace(episode, forces=np.broadcast_to(f_max, episode.forces.shape).copy())
     idle = dataclasses.replace(episode, forces=np.zeros_like(episode.forces))
     (loaded,) = episode_frames(full, sim.physics, 1)
@@ -102,9 +103,9 @@ def test_a_failing_renderer_leaves_no_frames_and_a_warning(episode, sim, monkeyp
 
     monkeypatch.setattr(run, "episode_frames", broken)
     with caplog.at_level(logging.WARNING):
-        assert animation_frames(episode, sim, EvaluateConfig(gif_frames=4)) == []
+        assert animation_frames(episode, sim, shipped_config(EvaluateConfig, gif_frames=4)) == []
     assert "no animation" in caplog.text
-    assert animation_frames(episode, sim, EvaluateConfig(gif_frames=0)) == []
+    assert animation_frames(episode, sim, shipped_config(EvaluateConfig, gif_frames=0)) == []
 
 
 def test_fitted_camera_holds_every_point_in_the_image():

@@ -7,17 +7,26 @@ import pybullet
 import pytest
 import yaml
 
+from tests.shipped import HAND_LENGTH, PHYSICS, shipped_config
 from pipeline.arm import JOINTS
 from pipeline.body import BodyConfig
 from pipeline.config import CONF_DIR
 from pipeline.sim.bullet import ArmScene
 from pipeline.sim.exo import CableExo, ExoLayoutConfig
 from pipeline.sim.kinematics import BODIES, forward_kinematics
-from pipeline.sim.physics import physics_config
+from pipeline.config import from_conf
 from pipeline.sim.urdf import MASS_FRACTION
 
+def _layout(name: str) -> ExoLayoutConfig:
+    return from_conf(ExoLayoutConfig, "sim.exo", [f"sim/exo={name}"])
+
+
 def _paper_plus() -> ExoLayoutConfig:
-    return physics_config({"exo": yaml.safe_load((CONF_DIR / "sim" / "exo" / "paper_plus.yaml").read_text())}).exo
+    return _layout("paper_plus")
+
+
+def _exo(layout: ExoLayoutConfig | None = None) -> CableExo:
+    return CableExo(layout or _layout("paper"), HAND_LENGTH)
 
 
 LOW = np.radians([-40, -150, -80, -10, -87, -60, -30])
@@ -26,7 +35,7 @@ HIGH = np.radians([160, 33, 80, 150, 80, 60, 30])
 
 @pytest.fixture(scope="module")
 def scene():
-    with ArmScene() as s:
+    with ArmScene(_exo(), PHYSICS.body) as s:
         yield s
 
 
@@ -47,20 +56,20 @@ def test_numpy_kinematics_agrees_with_pybullet_link_frames_to_a_micrometre(scene
 
 
 def test_shifted_attachments_agree_too():
-    exo = CableExo()
+    exo = _exo()
     shifts = np.random.default_rng(1).uniform(-0.02, 0.02, size=(exo.n_cables, 3))
     q = np.radians([60, -40, 30, 90, 20, 0, 0])
-    with ArmScene(exo, shifts=shifts) as s:
+    with ArmScene(exo, PHYSICS.body, shifts=shifts) as s:
         s.set_pose(q)
         np.testing.assert_allclose(s.cable_points()[1], exo.cable_points(q[None], shifts)[1][0], atol=1e-6)
 
 
 @pytest.mark.parametrize("layout", ["paper_plus", "cuff"])
 def test_guide_points_agree_too(layout):
-    exo = CableExo(physics_config({"exo": yaml.safe_load((CONF_DIR / "sim" / "exo" / f"{layout}.yaml").read_text())}).exo)
+    exo = _exo(_layout(layout))
     assert len(exo.point_names) == 2 * exo.n_cables + 2
     q = np.radians([20, -30, 10, 100, 30, 0, 0])
-    with ArmScene(exo) as s:
+    with ArmScene(exo, PHYSICS.body) as s:
         s.set_pose(q)
         np.testing.assert_allclose(s.path_points(), exo.path_points(q[None])[0], atol=1e-6)
 
@@ -77,7 +86,7 @@ def test_chain_order_joint_types_and_segment_masses(scene):
     assert parents == [-1] + [scene.joint_index[j] for j in JOINTS[:-1]]  # each joint hangs off the previous
     for link, fraction in MASS_FRACTION.items():
         mass = pybullet.getDynamicsInfo(scene.robot, scene.link_index[link], physicsClientId=c)[0]
-        assert mass == pytest.approx(fraction * BodyConfig().mass)
+        assert mass == pytest.approx(fraction * shipped_config(BodyConfig).mass)
 
 
 def test_render_draws_the_arm_and_colours_loaded_cables(scene):
@@ -97,7 +106,7 @@ def test_bullet_renderer_uses_the_configured_layout_and_closes():
     from pipeline.sim.bullet import BulletRenderer
     from pipeline.sim.physics import PhysicsConfig
 
-    renderer = BulletRenderer(PhysicsConfig(exo=_paper_plus()), width=64, height=48)
+    renderer = BulletRenderer(shipped_config(PhysicsConfig, exo=_paper_plus()), width=64, height=48)
     frame = renderer.render(np.zeros(7), np.full(7, 10.0))
     assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8
     assert renderer._scene.exo.names[5] == "shoulder_lateral"
@@ -109,7 +118,7 @@ def test_bullet_renderer_uses_the_configured_layout_and_closes():
 def test_bullet_renderer_rebuilds_its_scene_only_when_the_attachments_move():
     from pipeline.sim.bullet import BulletRenderer
 
-    renderer = BulletRenderer(width=64, height=48)
+    renderer = BulletRenderer(PHYSICS, width=64, height=48)
     shifts = np.zeros((7, 3))
     renderer.render(np.zeros(7), None, shifts)
     scene = renderer._scene

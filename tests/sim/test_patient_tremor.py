@@ -15,7 +15,8 @@ from pipeline.sim.kinematics import forward_kinematics
 from pipeline.sim.physics import PhysicsConfig
 from pipeline.sim.randomisation import RandomisationConfig, patient_ranges, sample_episode_params
 from pipeline.sim.references import load_references, make_reference_parquet
-from tests.shipped import MAX_TREMOR_TORQUE
+from tests.shipped import MAX_TREMOR_TORQUE, PHYSICS, shipped_config
+from tests.shipped import NOMINAL as NOMINAL_BODY
 from pipeline.sim.tremor import (
     WRIST_SCHEMA,
     PatientSpread,
@@ -68,31 +69,31 @@ def test_patient_tremor_from_the_document():
 
 def test_a_subject_without_tremor_cannot_be_simulated(tremor_dir):
     with pytest.raises(ValueError, match="calm.json: no tremor found"):
-        load_patient_tremor(TremorConfig(source="patient", patient="calm", patient_dir=str(tremor_dir)))
+        load_patient_tremor(shipped_config(TremorConfig, source="patient", patient="calm", patient_dir=str(tremor_dir)))
     with pytest.raises(ValueError, match="nobody.json: not found"):
-        load_patient_tremor(TremorConfig(source="patient", patient="nobody", patient_dir=str(tremor_dir)))
+        load_patient_tremor(shipped_config(TremorConfig, source="patient", patient="nobody", patient_dir=str(tremor_dir)))
 
 
 def test_generic_source_reads_no_file():
-    assert load_patient_tremor(TremorConfig(patient="nobody")) is None
+    assert load_patient_tremor(shipped_config(TremorConfig, patient="nobody")) is None
 
 
 def test_config_is_checked():
     with pytest.raises(ValueError, match="source"):
-        TremorConfig(source="mine")
+        shipped_config(TremorConfig, source="mine")
     with pytest.raises(ValueError, match="names no subject"):
-        TremorConfig(source="patient")
+        shipped_config(TremorConfig, source="patient")
     with pytest.raises(ValueError, match="test_source"):
-        TremorConfig(test_source="x")
-    assert TremorConfig(source="generic", test_source="patient", patient="p").source_for("test") == "patient"
-    assert TremorConfig(source="generic", test_source="patient", patient="p").source_for("train") == "generic"
+        shipped_config(TremorConfig, test_source="x")
+    assert shipped_config(TremorConfig, source="generic", test_source="patient", patient="p").source_for("test") == "patient"
+    assert shipped_config(TremorConfig, source="generic", test_source="patient", patient="p").source_for("train") == "generic"
 
 
 def test_ranges_are_centred_on_the_patient_and_test_is_wider():
     p = patient_tremor(DOC)
-    base = RandomisationConfig()
-    train = patient_ranges(base.train, p, PatientSpread())
-    test = patient_ranges(base.test, p, TremorConfig().patient_test)
+    base = shipped_config(RandomisationConfig)
+    train = patient_ranges(base.train, p, PHYSICS.tremor.patient_train)
+    test = patient_ranges(base.test, p, shipped_config(TremorConfig).patient_test)
     assert train.f1 == pytest.approx([5.15, 5.65]) and train.f2 == pytest.approx([10.3, 11.3])
     assert np.mean(train.a2_db) == pytest.approx(20 * np.log10(0.4))
     assert train.anatomy_scale == base.train.anatomy_scale
@@ -127,7 +128,7 @@ def test_environment_draws_the_patients_tremor(refs, tremor_dir, ranges):
     assert env.case == "SFE-EFE"
     assert env.tremor_mask.tolist() == [j in ("SFE", "EFE") for j in JOINTS]
     tau = _tremor_torques(env)
-    spread = TremorConfig().patient_train if ranges == "train" else TremorConfig().patient_test
+    spread = shipped_config(TremorConfig).patient_train if ranges == "train" else shipped_config(TremorConfig).patient_test
     for axis, peak in (("SFE", 6.0), ("EFE", 2.0)):
         peaks = np.abs(tau[:, :, JOINTS.index(axis)]).max(axis=1)
         assert (peaks >= spread.amplitude[0] * peak - 1e-9).all() and (peaks <= spread.amplitude[1] * peak + 1e-9).all()
@@ -183,7 +184,7 @@ def test_auto_case_of_a_wrist_patient_is_patient_axes_else_the_environments():
     assert resolve_case("auto", patient_tremor(WRIST_DOC, axes="SFE-EFE"), "EFE") == "SFE-EFE"
     assert resolve_case("SAA", patient_tremor(WRIST_DOC), "EFE") == "SAA"
     with pytest.raises(ValueError, match="unknown tremor axes"):
-        TremorConfig(patient_axes="ELBOW")
+        shipped_config(TremorConfig, patient_axes="ELBOW")
 
 
 def test_segment_rate_is_the_derivative_of_the_segments_orientation():
@@ -242,7 +243,7 @@ def test_the_simulated_sensor_shows_the_recorded_wrist_tremor(tmp_path, long_ref
 
 def test_several_axes_share_the_recorded_rate_in_mean_square(long_refs):
     mask = axis_mask("SFE-EFE")
-    anatomy = PhysicsConfig().anatomy.matrices()
+    anatomy = shipped_config(PhysicsConfig).anatomy.matrices()
     poses = np.concatenate([r.q_ref for r in long_refs])
     placed = place_wrist_tremor(patient_tremor(WRIST_DOC), mask, anatomy, poses, 0.025)
     gains = rate_gains(5.0, anatomy, poses, "wrist", 0.025)
@@ -254,20 +255,20 @@ def test_several_axes_share_the_recorded_rate_in_mean_square(long_refs):
 
 
 def test_the_episodes_draw_the_modulation_around_the_patients(tmp_path, long_refs):
-    for ranges, spread in (("train", TremorConfig().patient_train), ("test", TremorConfig().patient_test)):
+    for ranges, spread in (("train", shipped_config(TremorConfig).patient_train), ("test", shipped_config(TremorConfig).patient_test)):
         (tmp_path / "w1.json").write_text(json.dumps(WRIST_DOC))
         env = make_vector_env(long_refs, {"tremor": {"source": "patient", "patient": "w1", "patient_dir": str(tmp_path)}},
                               4, ranges=ranges, case="auto")  # fmt: skip
         assert env.ranges.modulation_depth == pytest.approx([0.33 - spread.modulation_depth, 0.33 + spread.modulation_depth])
         assert env.ranges.modulation_hz == pytest.approx([0.2 - spread.modulation_hz, 0.2 + spread.modulation_hz])
-        depths = [sample_episode_params(np.random.default_rng(k), env.ranges, 7).tremor.modulation_depth for k in range(20)]
+        depths = [sample_episode_params(np.random.default_rng(k), env.ranges, 7, NOMINAL_BODY).tremor.modulation_depth for k in range(20)]
         assert min(depths) >= env.ranges.modulation_depth[0] and max(depths) <= env.ranges.modulation_depth[1] and np.std(depths) > 0
 
 
 def test_modulation_is_drawn_after_everything_else_and_only_where_the_ranges_modulate():
-    plain = RandomisationConfig().train
+    plain = shipped_config(RandomisationConfig).train
     modulated = dataclasses.replace(plain, modulation_depth=[0.2, 0.4], modulation_hz=[0.1, 0.3])
-    a, b = (sample_episode_params(np.random.default_rng(7), r, 7) for r in (plain, modulated))
+    a, b = (sample_episode_params(np.random.default_rng(7), r, 7, NOMINAL_BODY) for r in (plain, modulated))
     assert a.tremor.modulation_depth == 0.0 and 0.2 <= b.tremor.modulation_depth <= 0.4 and 0.1 <= b.tremor.modulation_hz <= 0.3
     for name in ("f1", "f2", "amplitude", "a1_db", "a2_db", "phase1", "phase2"):
         assert np.array_equal(getattr(a.tremor, name), getattr(b.tremor, name)), name
@@ -275,7 +276,7 @@ def test_modulation_is_drawn_after_everything_else_and_only_where_the_ranges_mod
 
 
 def test_the_fundamental_normalisation_sets_the_fundamentals_torque():
-    gen = TremorGenerator(TremorConfig(noise_std=0.0), np.full(7, 0.4), normalise="fundamental")
+    gen = TremorGenerator(shipped_config(TremorConfig, noise_std=0.0), np.full(7, 0.4), normalise="fundamental")
     params = TremorParams(5.0, 10.0, 0.5, np.full(7, -3.0), np.full(7, -12.0), np.zeros(7), np.zeros(7))
     tau = gen.episode(np.random.default_rng(0), 1600, 0.025, axis_mask("EFE"), params)
     x = tau[:, JOINTS.index("EFE")]
@@ -285,4 +286,4 @@ def test_the_fundamental_normalisation_sets_the_fundamentals_torque():
     env = np.abs(signal.hilbert(gen.episode(np.random.default_rng(0), 1600, 0.025, axis_mask("EFE"), modulated)[:, 3]))
     assert env[200:-200].max() == pytest.approx(1.3 * 1.0 * (1 + 10 ** (-9 / 20)), rel=0.05)
     with pytest.raises(ValueError, match="normalisation"):
-        TremorGenerator(normalise="rms")
+        TremorGenerator(PHYSICS.tremor, normalise="rms")

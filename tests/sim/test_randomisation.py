@@ -9,7 +9,7 @@ import pytest
 
 from pipeline.config import compose
 from pipeline.errors import ConfigError
-from tests.shipped import D_NOMINAL, I_NOMINAL, K_NOMINAL
+from tests.shipped import D_NOMINAL, I_NOMINAL, K_NOMINAL, NOMINAL, shipped_config, sim_section
 from pipeline.sim.exo import ExoLayoutConfig
 from pipeline.sim.physics import PhysicsConfig, load_physics, physics_config
 from pipeline.sim.randomisation import RandomisationConfig, RandomisationRanges, sample_episode_params
@@ -26,11 +26,10 @@ TABLE = {  # docs/model.md §4: training, testing
 }
 
 
-def test_config_ranges_are_the_paper_table_and_yaml_equals_typed_defaults():
+def test_config_ranges_are_the_paper_table():
     cfg = physics_config(compose()["sim"])
-    # the default layout is ours (conf/sim/default.yaml); the typed default ExoLayoutConfig() is the paper's
-    assert cfg.exo.name == "cuff" and physics_config(compose(["sim/exo=paper"])["sim"]) == PhysicsConfig()
-    assert dataclasses.replace(cfg, exo=ExoLayoutConfig()) == PhysicsConfig()
+    # the default layout is ours (conf/sim/default.yaml), the paper's is sim/exo=paper
+    assert cfg.exo.name == "cuff" and physics_config(compose(["sim/exo=paper"])["sim"]).exo.name == "paper"
     for name, (train, test) in TABLE.items():
         assert getattr(cfg.randomisation.train, name) == train
         assert getattr(cfg.randomisation.test, name) == test
@@ -39,28 +38,28 @@ def test_config_ranges_are_the_paper_table_and_yaml_equals_typed_defaults():
 
 def test_beyond_ranges_contain_the_test_ranges_on_every_physical_and_tremor_range():
     cfg = physics_config(compose()["sim"]).randomisation
-    assert cfg.beyond == RandomisationConfig().beyond
+    assert cfg.beyond == shipped_config(RandomisationConfig).beyond
     for name in ("anatomy_scale", "precision", "shift", "f1", "f2", "amplitude"):
         (lo, hi), (test_lo, test_hi) = getattr(cfg.beyond, name), getattr(cfg.test, name)
         assert lo <= test_lo and test_hi < hi, name
 
 
 def test_every_drawn_anatomy_is_positive_definite_even_far_beyond_the_ranges():
-    wide = dataclasses.replace(RandomisationRanges(), anatomy_scale=[0.8, 1.2])  # ~11 % of plain draws indefinite
+    wide = dataclasses.replace(shipped_config(RandomisationRanges), anatomy_scale=[0.8, 1.2])  # ~11 % of plain draws indefinite
     rng = np.random.default_rng(0)
     for _ in range(400):
-        d = sample_episode_params(rng, wide, 7)
+        d = sample_episode_params(rng, wide, 7, NOMINAL)
         assert all(np.linalg.eigvalsh(m).min() > 0 for m in (d.inertia, d.damping, d.stiffness))
-    hopeless = dataclasses.replace(RandomisationRanges(), anatomy_scale=[0.0, 0.0])  # no arm: an error, not a hang
+    hopeless = dataclasses.replace(shipped_config(RandomisationRanges), anatomy_scale=[0.0, 0.0])  # no arm: an error, not a hang
     with pytest.raises(ValueError, match="anatomy_scale.*positive definite"):
-        sample_episode_params(rng, hopeless, 7)
+        sample_episode_params(rng, hopeless, 7, NOMINAL)
 
 
 @pytest.mark.parametrize("which", ["train", "test", "beyond"])
 def test_draws_lie_inside_their_ranges(which):
-    r: RandomisationRanges = getattr(RandomisationConfig(), which)
+    r: RandomisationRanges = getattr(shipped_config(RandomisationConfig), which)
     rng = np.random.default_rng(0)
-    draws = [sample_episode_params(rng, r, 7) for _ in range(300)]
+    draws = [sample_episode_params(rng, r, 7, NOMINAL) for _ in range(300)]
     for name, nominal in (("inertia", I_NOMINAL), ("damping", D_NOMINAL), ("stiffness", K_NOMINAL)):
         mats = np.array([getattr(d, name) for d in draws])
         nz = nominal != 0
@@ -83,24 +82,23 @@ def test_draws_lie_inside_their_ranges(which):
 
 
 def test_same_seed_same_episode_other_seed_other_episode():
-    r = RandomisationRanges()
-    a = sample_episode_params(np.random.default_rng(7), r, 7)
-    b = sample_episode_params(np.random.default_rng(7), r, 7)
-    c = sample_episode_params(np.random.default_rng(8), r, 7)
+    r = shipped_config(RandomisationRanges)
+    a = sample_episode_params(np.random.default_rng(7), r, 7, NOMINAL)
+    b = sample_episode_params(np.random.default_rng(7), r, 7, NOMINAL)
+    c = sample_episode_params(np.random.default_rng(8), r, 7, NOMINAL)
     np.testing.assert_array_equal(a.stiffness, b.stiffness)
     np.testing.assert_array_equal(a.tremor.phase1, b.tremor.phase1)
     assert a.tremor.f1 == b.tremor.f1 != c.tremor.f1
 
 
 def test_impossible_values_are_rejected_with_the_key_named():
-    with pytest.raises(ConfigError, match="f1"):
-        physics_config({"randomisation": {"train": {"f1": [6.0, 4.0]}}})
-    with pytest.raises(ConfigError, match="f3"):
-        physics_config({"randomisation": {"train": {"f3": [4.0, 6.0]}}})
-    with pytest.raises(ConfigError, match="dt"):
-        physics_config({"dt": 0.0})
-    with pytest.raises(ConfigError, match="max_torque"):
-        physics_config({"tremor": {"max_torque": [1.0, 2.0]}})
-    with pytest.raises(ConfigError, match="elbow"):
-        physics_config({"exo": {"name": "x", "cables": [{"name": "c", "anchor_body": "elbow"}]}})
-    physics_config({"env": {"anything": 1}})  # the environment's own section is not ours to check
+    cable = {"name": "c", "anchor_body": "elbow", "anchor": [0, 0, 1], "attachment_body": "torso", "attachment": [0, 0, 0],
+             "f_max": 1.0, "via": []}
+    for changes, word in [({"randomisation": {"train": {"f1": [6.0, 4.0]}}}, "f1"),
+                          ({"randomisation": {"train": {"f3": [4.0, 6.0]}}}, "f3"), ({"dt": 0.0}, "dt"),
+                          ({"tremor": {"max_torque": [1.0, 2.0]}}, "max_torque"),
+                          ({"exo": {"name": "x", "cables": [cable]}}, "elbow"),
+                          ({"exo": {"name": "x", "cables": [{"name": "c"}]}}, "missing configuration key 'sim.exo.cables")]:
+        with pytest.raises(ConfigError, match=word):
+            physics_config(sim_section(changes))
+    physics_config(sim_section({"env": {"anything": 1}}))  # the environment's own section is not ours to check

@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 
 from pipeline.sim.reward_paper import TERMS, PaperReward as Reward, PaperRewardConfig as RewardConfig
-from tests.shipped import MAX_TREMOR_TORQUE
+from tests.shipped import shipped_config, MAX_TREMOR_TORQUE
 
 F_MAX = np.array([20.0, 20.0, 40.0, 40.0, 40.0, 40.0, 40.0])
 EFE = np.array([False, False, False, True, False, False, False])
 
 
 def _reward(cfg=None):
-    return Reward(cfg or RewardConfig(), F_MAX, MAX_TREMOR_TORQUE, 20.0, 40.0)
+    return Reward(cfg or shipped_config(RewardConfig), F_MAX, MAX_TREMOR_TORQUE, 20.0, 40.0)
 
 
 def _call(tau_t, tau_x, f=None, f1=None, f2=None, mask=EFE):
@@ -77,12 +77,12 @@ def test_force_costs_and_unwanted_torque_counts_only_off_the_tremor_axes():
 
 
 def test_paper_preset_has_the_papers_weights():
-    cfg = RewardConfig.paper()
+    cfg = shipped_config(RewardConfig, ["experiment=paper"])
     assert (cfg.w_axis, cfg.w_torque, cfg.w_force, cfg.w_smooth, cfg.w_unwanted) == (0.5, 0.9, 0.05, 0.05, 0.5)
 
 
 def test_reward_is_the_weighted_sum_of_the_terms_with_the_papers_weights():
-    cfg = RewardConfig.paper()
+    cfg = shipped_config(RewardConfig, ["experiment=paper"])
     rng = np.random.default_rng(0)
     n = 16
     mask = rng.random((n, 7)) < 0.4
@@ -95,7 +95,7 @@ def test_reward_is_the_weighted_sum_of_the_terms_with_the_papers_weights():
 
 def test_invalid_normalisers_are_rejected():
     with pytest.raises(ValueError):
-        RewardConfig(torque_eps=0.0)
+        shipped_config(RewardConfig, torque_eps=0.0)
 
 
 def _slow(torque_steps, alpha):
@@ -148,10 +148,10 @@ def test_drift_weight_enters_the_reward_and_the_paper_preset_drops_it():
     n = 8
     args = [rng.normal(size=(n, 7)), rng.normal(size=(n, 7))] + [rng.uniform(0, 20, (n, 7)) for _ in range(3)]
     d = rng.normal(scale=0.02, size=(n, 7))
-    cfg = RewardConfig(w_drift=2.0)
+    cfg = shipped_config(RewardConfig, w_drift=2.0)
     r, t = _reward(cfg)(args[0], args[1], EFE, *args[2:], d)
     np.testing.assert_allclose(r, sum(getattr(cfg, f"w_{k}") * t[k] for k in TERMS))
     assert np.all(t["drift"] < 0.0)
-    assert RewardConfig.paper().w_drift == 0.0
+    assert shipped_config(RewardConfig, ["experiment=paper"]).w_drift == 0.0
     with pytest.raises(ValueError):
-        RewardConfig(drift_scale_deg=0.0)
+        shipped_config(RewardConfig, drift_scale_deg=0.0)

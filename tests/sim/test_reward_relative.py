@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from bench.reward import audit_point
+from tests.shipped import shipped_config
 from pipeline.config import load_params
 from pipeline.evaluate.config import EvaluateConfig
 from pipeline.sim.env_config import sim_parts
@@ -24,7 +25,7 @@ def refs(tmp_path_factory):
 
 
 def _reward(n=1, cfg=None):
-    return RelativeReward(cfg or RelativeRewardConfig(), n, 0.025, F_MAX, EFE_MASK)
+    return RelativeReward(cfg or shipped_config(RelativeRewardConfig), n, 0.025, F_MAX, EFE_MASK)
 
 
 def _tremor_episode(steps=400, f=5.0, amp=0.03):
@@ -60,7 +61,7 @@ def test_suppression_is_the_share_of_tremor_band_power_removed_and_amplification
     reward = _reward()
     reward.reset(np.array([0]), dev, np.ones((1, dev.shape[1], 7)), np.array([dev.shape[1]]))
     worse = _episode_terms(reward, dev, scale=10.0)[:, 0]
-    assert worse.min() == -RelativeRewardConfig().suppression_clip and worse.mean() < -1.0
+    assert worse.min() == -shipped_config(RelativeRewardConfig).suppression_clip and worse.mean() < -1.0
 
 
 def test_slow_deviation_costs_and_forces_cost():
@@ -70,7 +71,7 @@ def test_slow_deviation_costs_and_forces_cost():
     slow[0, 0] = np.deg2rad(15.0)
     _, terms = reward.compute(z, slow, z, np.full((1, 7), 20.0), z, z)
     t = dict(zip(RELATIVE_TERMS, terms[0]))
-    assert t["drift"] == pytest.approx(-(15.0 / RelativeRewardConfig().drift_scale_deg) ** 2)
+    assert t["drift"] == pytest.approx(-(15.0 / shipped_config(RelativeRewardConfig).drift_scale_deg) ** 2)
     assert t["force"] < 0 and t["smooth"] < 0
 
 
@@ -94,7 +95,7 @@ def test_paper_form_keeps_its_six_terms(refs):
     assert set(env.step(np.zeros((1, 7), np.float32))[4]["reward_terms"]) == {"axis", "smooth", "torque", "force",
                                                                              "unwanted", "drift"}
     with pytest.raises(ValueError, match="reward.form must be one of"):
-        RewardConfig(form="other")
+        shipped_config(RewardConfig, form="other")
 
 
 @pytest.fixture(scope="module")
@@ -106,6 +107,6 @@ def short_refs(tmp_path_factory):
 
 @pytest.mark.parametrize("case", ["SFE", "SAA", "SEIR", "EFE"])
 def test_the_reward_ranks_oracle_over_classical_over_zero_force_on_every_single_axis(short_refs, case):
-    sim, cfg = sim_parts(load_params()["sim"]), EvaluateConfig()  # the project's configuration (the cuff layout)
+    sim, cfg = sim_parts(load_params()["sim"]), shipped_config(EvaluateConfig)  # the project's configuration (the cuff layout)
     reward = {name: audit_point(short_refs, sim, case, name, cfg, seeds=1)["reward"] for name in ("none", "classical", "oracle")}
     assert reward["oracle"] > reward["classical"] > reward["none"], reward

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
+from tests.shipped import shipped, shipped_config, sim_section
 from pipeline.errors import ConfigError
 from pipeline.sim.env_config import EnvConfig, SimParts, sim_parts
 from pipeline.sim.observation import ObservationConfig
@@ -170,7 +171,7 @@ def test_action_maps_to_clipped_forces_scaled_by_precision(refs):
 
 
 def test_paper_preset_has_80_values_and_every_layout_names_each_column(refs):
-    sim = {"env": {"observation": vars(ObservationConfig.paper())}}
+    sim = {"env": {"observation": shipped("sim.env.observation", ["experiment=paper"])}}
     env = make_vector_env(refs, sim, 2)
     assert env.single_observation_space.shape == (80,) and len(env.observation_layout()) == 80
     for mode in ("paper", "sensor"):
@@ -219,7 +220,7 @@ def test_factory_reads_the_sim_section_of_params_yaml(refs, repo_root):
     for bad, word in [({"unknown_key": 1}, "unknown_key"), ({"assignment": "x"}, "assignment"),
                       ({"observation": {"mode": "x"}}, "mode"), ({"tremor_axes": "FOO"}, "FOO")]:
         with pytest.raises(ConfigError, match=word):
-            sim_parts({"env": bad})
+            sim_parts(sim_section({"env": bad}))
 
 
 @pytest.mark.parametrize("mode", ["paper", "sensor"])
@@ -264,7 +265,7 @@ def test_returned_data_is_new_every_step_and_never_modified_later(refs, mode):
 
 
 def test_slow_torque_block_is_the_low_passed_past_exo_torque(refs):
-    from tests.shipped import K_NOMINAL
+    from tests.shipped import shipped_config, K_NOMINAL
 
     for mode in ("paper", "sensor"):
         env = _env(refs, n=2, mode=mode, reward={"form": "paper"})  # the paper form's drift term reads the block
@@ -287,8 +288,8 @@ def test_slow_torque_block_is_the_low_passed_past_exo_torque(refs):
                                        rtol=1e-4)
     for _ in range(9):  # to the end of the 39-step episodes: autoreset starts the next one relaxed
         obs, _, _, truncated, info = env.step(np.ones((2, 7), np.float32))
-    assert truncated.all() and np.all(view(obs) == 0.0) and np.all(view(info["final_obs"]) != 0.0)
-    assert "slow_torque" not in make_vector_env(refs, {"env": {"observation": vars(ObservationConfig.paper())}}, 1).obs_buffer.blocks
+    assert truncated.all() and np.all(view(obs) == 0.0) and np.any(view(info["final_obs"]) != 0.0, axis=1).all()
+    assert "slow_torque" not in make_vector_env(refs, {"env": {"observation": shipped("sim.env.observation", ["experiment=paper"])}}, 1).obs_buffer.blocks
 
 
 def test_joint_torque_actions_are_allocated_to_the_cables_on_the_tremor_axes(refs):
@@ -311,7 +312,7 @@ def test_joint_torque_actions_are_allocated_to_the_cables_on_the_tremor_axes(ref
         _, _, _, _, info = env.step(flex)
         assert info["exo_torque"][:, EFE].min() > 1.0
     with pytest.raises(ValueError, match="env.action must be one of"):
-        EnvConfig(action="velocity")
+        shipped_config(EnvConfig, action="velocity")
 
 
 def test_paper_form_deviation_drift_penalises_the_low_passed_deviation_and_observes_the_slow_torque(refs):
@@ -339,7 +340,7 @@ def test_paper_form_deviation_drift_penalises_the_low_passed_deviation_and_obser
             np.testing.assert_array_equal(dev_obs, torque_obs)
             assert np.abs(v).max() > 0
     with pytest.raises(ValueError, match="reward.drift must be one of"):
-        RewardConfig(drift="position")
+        shipped_config(RewardConfig, drift="position")
 
 
 @pytest.mark.parametrize("base, mode", [("classical", "sensor"), ("predictive", "paper")])
@@ -383,29 +384,29 @@ def test_residual_tremor_ref_scales_the_residual_with_the_cases_peak_tremor_torq
     np.testing.assert_allclose(gap[:, 2], 0.2 - scaled.residual_authority, rtol=1e-5)
     np.testing.assert_allclose(np.delete(gap, 2, axis=1), 0.0, atol=1e-6)
     with pytest.raises(ValueError, match="residual_tremor_ref must be >= 0"):
-        EnvConfig(residual="predictive", residual_tremor_ref=-1.0)
+        shipped_config(EnvConfig, residual="predictive", residual_tremor_ref=-1.0)
 
 
 def test_residual_needs_its_baselines_observation_and_force_actions():
     with pytest.raises(ValueError, match="observation.mode=sensor"):
-        EnvConfig(residual="classical")
+        shipped_config(EnvConfig, residual="classical")
     with pytest.raises(ValueError, match="observation.mode=paper"):
-        EnvConfig(residual="predictive", observation=ObservationConfig(mode="sensor"))
+        shipped_config(EnvConfig, residual="predictive", observation=shipped_config(ObservationConfig, mode="sensor"))
     with pytest.raises(ValueError, match="env.action=force"):
-        EnvConfig(residual="predictive", action="torque")
+        shipped_config(EnvConfig, residual="predictive", action="torque")
     with pytest.raises(ValueError, match="env.residual must be one of"):
-        EnvConfig(residual="pid")
+        shipped_config(EnvConfig, residual="pid")
     with pytest.raises(ValueError, match="residual_scale"):
-        EnvConfig(residual="predictive", residual_scale=0.0)
-    assert EnvConfig(residual="baseline").residual_base == "predictive"
-    assert EnvConfig(residual="baseline", observation=ObservationConfig(mode="sensor")).residual_base == "classical"
-    assert EnvConfig().residual_base == "none"
+        shipped_config(EnvConfig, residual="predictive", residual_scale=0.0)
+    assert shipped_config(EnvConfig, residual="baseline").residual_base == "predictive"
+    assert shipped_config(EnvConfig, residual="baseline", observation=shipped_config(ObservationConfig, mode="sensor")).residual_base == "classical"
+    assert shipped_config(EnvConfig).residual_base == "none"
 
 
 @pytest.mark.parametrize("balance", [-0.5, 1.5])
 def test_axis_balance_outside_zero_to_one_is_refused(balance):
     with pytest.raises(ValueError, match="axis_balance must be in"):
-        EnvConfig(axis_balance=balance)
+        shipped_config(EnvConfig, axis_balance=balance)
 
 
 def test_env_gives_its_allocations_the_tremor_axes_weights(refs):

@@ -11,11 +11,10 @@ import yaml
 
 from pipeline.config import CONF_DIR, compose
 from pipeline.errors import ConfigError, DataError
-from pipeline.sim.observation import ObservationConfig
 from pipeline.sim.references import load_references, make_reference_parquet
 from pipeline.sim.vector_env import make_vector_env
 from pipeline.study.collect import Variant, study_variants, sweep_variants
-from pipeline.study.config import all_cases, study_config
+from pipeline.study.config import all_cases, study_config, study_params
 from pipeline.study.report import study_section, target_checks
 from pipeline.study.run import deal, run_study
 
@@ -46,8 +45,7 @@ def test_experiment_paper_is_the_papers_environment_through_the_study_with_the_d
     assert paper["cases"] == [] and paper["study"]["observations"] == ["paper"] and paper["study"]["cases"] == all_cases()
     assert paper["sim"]["exo"]["name"] == "paper" and env["reward"]["form"] == "paper"
     observation = {k: env["observation"][k] for k in ("mode", "force_history", "tremor_history", "pose_history", "slow_torque")}
-    expected = ObservationConfig.paper()
-    assert observation == {k: getattr(expected, k) for k in observation}
+    assert observation == {"mode": "paper", "force_history": 3, "tremor_history": 3, "pose_history": 2, "slow_torque": False}
     references = load_references([make_reference_parquet(Path(tempfile.mkdtemp()))])
     assert make_vector_env(references, paper["sim"], 1, case="EFE").single_observation_space.shape == (80,)
     agent = paper["agent"]
@@ -148,7 +146,7 @@ def studied(tmp_path_factory) -> tuple[Path, dict]:
     params = compose(["experiment=tiny", "cases=[]", "study.observations=[paper,sensor]",
                       f"study.cases=[{','.join(CASES)}]", "evaluate.controllers=[td7,none,oracle,classical,predictive]"])
     for obs in ("paper", "sensor"):
-        run_study(params, obs, root, root / "checkpoints")
+        run_study(study_params(params), obs, root, root / "checkpoints")
     return root, params
 
 

@@ -13,7 +13,7 @@ from pipeline.errors import ConfigError
 from pipeline.sim.references import load_references
 from pipeline.sim.reward import RELATIVE_TERMS
 from pipeline.stages.train import cli
-from pipeline.train.config import case_axes
+from pipeline.train.config import case_axes, training_params
 from pipeline.train.export import load_meta
 from pipeline.train.run import Member, train, train_members
 from tests.train.conftest import tiny_params, write_params
@@ -96,16 +96,16 @@ def test_unknown_train_key_is_rejected(tmp_path, capsys):
 def test_checkpoint_of_other_configuration_is_refused(tmp_path):
     params = tiny_params(tmp_path)
     refs = load_references(tmp_path / "refs")
-    train("EFE", params, refs, checkpoint_dir=tmp_path / "ck", progress=False, stop_after=160)
+    train("EFE", training_params(params), refs, checkpoint_dir=tmp_path / "ck", progress=False, stop_after=160)
     params["agent"]["actor_hidden"] = 24
     with pytest.raises(ConfigError, match="actor_hidden: 16 -> 24"):
-        train("EFE", params, refs, checkpoint_dir=tmp_path / "ck", progress=False)
+        train("EFE", training_params(params), refs, checkpoint_dir=tmp_path / "ck", progress=False)
 
 
 @pytest.mark.training
 def test_training_logs_suppression_of_finished_episodes(tmp_path):
     params = tiny_params(tmp_path)
-    out = train("EFE", params, load_references(tmp_path / "refs"), progress=False)
+    out = train("EFE", training_params(params), load_references(tmp_path / "refs"), progress=False)
     rows = [r for h in out.histories for r in h if "train/suppression/EFE" in r]
     assert rows and all(np.isfinite(r["train/suppression/EFE"]) for r in rows)
     assert {f"train/reward/{t}" for t in RELATIVE_TERMS} <= rows[-1].keys()
@@ -115,10 +115,10 @@ def test_training_logs_suppression_of_finished_episodes(tmp_path):
 def test_checkpoint_of_other_seeds_is_refused_naming_both_lists(tmp_path):
     params = tiny_params(tmp_path)
     refs = load_references(tmp_path / "refs")
-    train("EFE", params, refs, checkpoint_dir=tmp_path / "ck", progress=False, stop_after=160)
+    train("EFE", training_params(params), refs, checkpoint_dir=tmp_path / "ck", progress=False, stop_after=160)
     params["train"]["seeds"] = [0]
     with pytest.raises(ConfigError, match=r"checkpoint trains seeds \[0, 1\] of case EFE, this run seeds \[0\] of case EFE"):
-        train("EFE", params, refs, checkpoint_dir=tmp_path / "ck", progress=False)
+        train("EFE", training_params(params), refs, checkpoint_dir=tmp_path / "ck", progress=False)
 
 
 def test_duplicate_seeds_are_rejected(tmp_path, capsys):
@@ -131,7 +131,7 @@ def test_duplicate_seeds_are_rejected(tmp_path, capsys):
 def test_members_of_different_cases_train_together_each_on_its_axes(tmp_path):
     params = tiny_params(tmp_path)
     members = [Member("EFE", 0), Member("SFE", 0)]
-    out = train_members(members, params, load_references(tmp_path / "refs"), progress=False)
+    out = train_members(members, training_params(params), load_references(tmp_path / "refs"), progress=False)
     assert [m.name for m in out.setup.members] == ["EFE/seed_0", "SFE/seed_0"]
     efe, sfe = ({k for r in h for k in r if k.startswith("train/suppression/")} for h in out.histories)
     assert efe == {"train/suppression/EFE"} and sfe == {"train/suppression/SFE"}
@@ -175,7 +175,7 @@ def test_generic_baseline_trains_beside_the_patient_seeds_in_one_batch(tmp_path)
 @pytest.mark.training
 def test_generic_members_train_on_the_generic_ranges(tmp_path):
     params = _patient_params(tmp_path)
-    out = train_members([Member("auto", 0), Member("auto", 0, "generic")], params, load_references(tmp_path / "refs"),
+    out = train_members([Member("auto", 0), Member("auto", 0, "generic")], training_params(params), load_references(tmp_path / "refs"),
                         progress=False, stop_after=4)
     assert [m.name for m in out.setup.members] == ["auto/seed_0", "auto/generic/seed_0"]
     patient, generic = (out.setup.env(k).unwrapped for k in (0, 1))
@@ -194,9 +194,9 @@ def test_case_axes():
 def test_a_larger_budget_continues_from_the_finished_run(tmp_path):
     params = tiny_params(tmp_path)
     refs = load_references(tmp_path / "refs")
-    first = train("EFE", params, refs, checkpoint_dir=tmp_path / "ck", progress=False)
+    first = train("EFE", training_params(params), refs, checkpoint_dir=tmp_path / "ck", progress=False)
     params["train"]["steps"] = 960  # several more episodes: updates run in bursts at episode ends
-    more = train("EFE", params, refs, checkpoint_dir=tmp_path / "ck", progress=False)
+    more = train("EFE", training_params(params), refs, checkpoint_dir=tmp_path / "ck", progress=False)
     assert first.env_steps == 480 and more.resumed_from == 480 and more.env_steps == 960
     assert all(b > a for a, b in zip(first.training_steps, more.training_steps))
 
@@ -214,7 +214,7 @@ def test_cyclic_assignment_makes_one_batched_update_serve_every_seed(tmp_path, a
     params["agent"].update(use_checkpoints=True, steps_before_checkpointing=10**6)
     # eight recordings, of 53 and 61 steps: seeds that draw their own recordings end episodes apart
     refs = load_references([make_reference_parquet(tmp_path, "S02", takes=2, n_steps=(53, 61))])
-    setup = build([Member("EFE", s) for s in (0, 1, 2)], params, refs)
+    setup = build([Member("EFE", s) for s in (0, 1, 2)], training_params(params), refs)
     agent, calls = setup.agent, []
     step = agent.train_step
     agent.train_step = lambda active=None: (calls.append(None), step(active))[1]

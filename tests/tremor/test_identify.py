@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from pipeline.body import D_NOMINAL, I_NOMINAL, K_NOMINAL
+from tests.shipped import D_NOMINAL, I_NOMINAL, K_NOMINAL
 from pipeline.config import from_conf
 from pipeline.tremor.identify import RecordingAngles, TooShort, TremorIdentificationConfig, check_recording, identify, joint_torques
 from pipeline.tremor.spectral import spectral_peak
