@@ -10,9 +10,18 @@ from typing import Any, TypeVar
 import numpy as np
 
 from pipeline.agent.config import TD7Config
+from pipeline.body import AnatomyConfig, BodyConfig
 from pipeline.config import from_conf, overlay, shipped
-from pipeline.sim.env_config import SimParts, sim_parts
+from pipeline.evaluate.config import EvaluateConfig
+from pipeline.sim.env_config import EnvConfig, SimParts, sim_parts
+from pipeline.sim.observation import ObservationConfig
 from pipeline.sim.physics import PhysicsConfig
+from pipeline.sim.randomisation import RandomisationConfig, RandomisationRanges
+from pipeline.sim.reward import RelativeRewardConfig, RewardConfig
+from pipeline.sim.reward_paper import PaperRewardConfig
+from pipeline.sim.tremor import TremorConfig
+from pipeline.study.config import StudyConfig
+from pipeline.train.config import TrainConfig
 
 T = TypeVar("T")
 
@@ -45,31 +54,14 @@ def td7_config(**changes: Any) -> TD7Config:
 
 
 #: Where each configuration class lives in the composed configuration.
-SECTIONS: dict[type, str] = {}
-
-
-def _sections() -> dict[type, str]:
-    if not SECTIONS:
-        from pipeline.body import AnatomyConfig, BodyConfig
-        from pipeline.evaluate.config import EvaluateConfig
-        from pipeline.sim.env_config import EnvConfig
-        from pipeline.sim.observation import ObservationConfig
-        from pipeline.sim.randomisation import RandomisationConfig, RandomisationRanges
-        from pipeline.sim.reward import RelativeRewardConfig, RewardConfig
-        from pipeline.sim.reward_paper import PaperRewardConfig
-        from pipeline.sim.tremor import TremorConfig
-        from pipeline.study.config import StudyConfig
-        from pipeline.train.config import TrainConfig
-
-        SECTIONS.update({
-            AnatomyConfig: "sim.anatomy", BodyConfig: "sim.body", EnvConfig: "sim.env",
-            ObservationConfig: "sim.env.observation", RewardConfig: "sim.env.reward",
-            RelativeRewardConfig: "sim.env.reward.relative", PaperRewardConfig: "sim.env.reward.paper",
-            TremorConfig: "sim.tremor", RandomisationConfig: "sim.randomisation",
-            RandomisationRanges: "sim.randomisation.train", EvaluateConfig: "evaluate", TrainConfig: "train",
-            StudyConfig: "study",
-        })
-    return SECTIONS
+SECTIONS: dict[type, str] = {
+    AnatomyConfig: "sim.anatomy", BodyConfig: "sim.body", EnvConfig: "sim.env",
+    ObservationConfig: "sim.env.observation", RewardConfig: "sim.env.reward",
+    RelativeRewardConfig: "sim.env.reward.relative", PaperRewardConfig: "sim.env.reward.paper",
+    TremorConfig: "sim.tremor", RandomisationConfig: "sim.randomisation",
+    RandomisationRanges: "sim.randomisation.train", EvaluateConfig: "evaluate", TrainConfig: "train",
+    StudyConfig: "study",
+}
 
 
 def shipped_config(cls: type[T], overrides: Sequence[str] = (), **changes: Any) -> T:
@@ -77,4 +69,4 @@ def shipped_config(cls: type[T], overrides: Sequence[str] = (), **changes: Any) 
     if cls is PhysicsConfig:
         base = sim_parts(shipped("sim", overrides)).physics
         return dataclasses.replace(base, **changes) if changes else base  # type: ignore[return-value]
-    return config(cls, _sections()[cls], overrides, **changes)
+    return config(cls, SECTIONS[cls], overrides, **changes)
