@@ -1,4 +1,4 @@
-"""The pipeline as a user drives it through DVC (issue 6), each test on a throw-away copy of the
+"""The pipeline as a user drives it through DVC, each test on a throw-away copy of the
 project: reproduce, rerun nothing when nothing changed, rerun only what a change touches, add a
 patient, survive a bad subject, round-trip through a remote, run experiments through Hydra.
 
