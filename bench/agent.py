@@ -24,7 +24,6 @@ batch 128) and at the original sizes (K = 3), for each thread setting.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import statistics
 import time
 
@@ -32,15 +31,11 @@ import numpy as np
 import torch
 
 from pipeline.agent import TD7, TD7Config
-from pipeline.config import PARAMS_FILE, from_conf, load_params, section
+from pipeline.config import PARAMS_FILE, load_params, section
 from tests.agent.reference_td7 import ReferenceTD7
+from tests.shipped import td7_config  # the original TD7 (conf/agent/td7.yaml)
 
 OBS_DIM, ACTION_DIM = 80, 7
-
-
-def original(**changes) -> TD7Config:
-    """The original TD7's hyper-parameters (conf/agent/td7.yaml) with ``changes``."""
-    return dataclasses.replace(from_conf(TD7Config, "agent", ["agent=td7"]), **changes)
 
 SIZES = {
     "original (256, batch 256)": dict(cfg={}, n_groups=1),
@@ -186,10 +181,10 @@ def main(argv: list[str] | None = None) -> None:
     if "batched" in args.rows:
         default = TD7Config.from_dict(section(load_params(PARAMS_FILE), "agent"))
         batched_rows(f"default agent ({default.critic_hidden} wide, batch {default.batch_size})", default, args.ks, args)
-        batched_rows("original (256, batch 256)", original(), [3], args)
+        batched_rows("original (256, batch 256)", td7_config(), [3], args)
     for name in args.sizes if "single" in args.rows else []:
         with_reference = name.startswith("original") and not args.no_baseline
-        agent, refs = make_pair(original(**SIZES[name]["cfg"]), 1, SIZES[name]["n_groups"], args.fill, args.device,
+        agent, refs = make_pair(td7_config(**SIZES[name]["cfg"]), 1, SIZES[name]["n_groups"], args.fill, args.device,
                                 reference=with_reference)
         agents, labels = [agent, *refs], [name, "  reference TD7 (same sizes)"][:1 + len(refs)]
         if args.device == "cpu":
@@ -213,7 +208,7 @@ def main(argv: list[str] | None = None) -> None:
     if "latency" not in args.rows:
         return
     torch.set_num_threads(1)
-    med, p99 = policy_latency_ms(TD7(OBS_DIM, ACTION_DIM, original()))
+    med, p99 = policy_latency_ms(TD7(OBS_DIM, ACTION_DIM, td7_config()))
     print(f"exported controller (TorchScript, 1 thread, batch 1): {med:.3f} ms median, {p99:.3f} ms p99 "
           f"(budget 25 ms at 40 Hz)")
 

@@ -13,7 +13,7 @@ from pipeline.agent.config import TD7Config
 from pipeline.body import AnatomyConfig, BodyConfig
 from pipeline.config import from_conf, overlay, shipped
 from pipeline.evaluate.config import EvaluateConfig
-from pipeline.sim.env_config import EnvConfig, SimParts, sim_parts
+from pipeline.sim.env_config import EnvConfig, sim_parts
 from pipeline.sim.observation import ObservationConfig
 from pipeline.sim.physics import PhysicsConfig
 from pipeline.sim.randomisation import RandomisationConfig, RandomisationRanges
@@ -25,32 +25,26 @@ from pipeline.train.config import TrainConfig
 
 T = TypeVar("T")
 
-SIM = sim_parts(None)
-PHYSICS = SIM.physics
+PHYSICS = sim_parts(None).physics
 I_NOMINAL, D_NOMINAL, K_NOMINAL = PHYSICS.anatomy.matrices()
 NOMINAL = (I_NOMINAL, D_NOMINAL, K_NOMINAL)
 MAX_TREMOR_TORQUE = np.asarray(PHYSICS.tremor.max_torque, dtype=float)  # N·m per axis
 HAND_LENGTH = PHYSICS.body.hand_length  # m
 
 
-def sim_section(changes: dict[str, Any] | None = None, overrides: Sequence[str] = ()) -> dict[str, Any]:
-    """The shipped ``sim`` section (with Hydra ``overrides``) and ``changes`` written over it."""
+def sim_changed(changes: dict[str, Any] | None = None, overrides: Sequence[str] = ()) -> dict[str, Any]:
+    """The shipped ``sim`` section's dict (with Hydra ``overrides``) with ``changes`` written over it."""
     return overlay(shipped("sim", overrides), changes)
 
 
-def sim_config(changes: dict[str, Any] | None = None, overrides: Sequence[str] = ()) -> SimParts:
-    """``sim_section(changes, overrides)``, typed."""
-    return sim_parts(sim_section(changes, overrides))
-
-
-def config(cls: type[T], dotted: str, overrides: Sequence[str] = (), **changes: Any) -> T:
+def _config(cls: type[T], dotted: str, overrides: Sequence[str] = (), **changes: Any) -> T:
     """Section ``dotted`` as shipped (with Hydra ``overrides``), typed as ``cls``, with ``changes``."""
     return dataclasses.replace(from_conf(cls, dotted, overrides), **changes) if changes else from_conf(cls, dotted, overrides)
 
 
 def td7_config(**changes: Any) -> TD7Config:
     """The original TD7's hyper-parameters (conf/agent/td7.yaml) with ``changes``."""
-    return config(TD7Config, "agent", ["agent=td7"], **changes)
+    return _config(TD7Config, "agent", ["agent=td7"], **changes)
 
 
 #: Where each configuration class lives in the composed configuration.
@@ -69,4 +63,4 @@ def shipped_config(cls: type[T], overrides: Sequence[str] = (), **changes: Any) 
     if cls is PhysicsConfig:
         base = sim_parts(shipped("sim", overrides)).physics
         return dataclasses.replace(base, **changes) if changes else base  # type: ignore[return-value]
-    return config(cls, SECTIONS[cls], overrides, **changes)
+    return _config(cls, SECTIONS[cls], overrides, **changes)

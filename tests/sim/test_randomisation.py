@@ -9,7 +9,7 @@ import pytest
 
 from pipeline.config import compose
 from pipeline.errors import ConfigError
-from tests.shipped import D_NOMINAL, I_NOMINAL, K_NOMINAL, NOMINAL, shipped_config, sim_section
+from tests.shipped import D_NOMINAL, I_NOMINAL, K_NOMINAL, NOMINAL, shipped_config, sim_changed
 from pipeline.sim.exo import ExoLayoutConfig
 from pipeline.sim.physics import PhysicsConfig, load_physics, physics_config
 from pipeline.sim.randomisation import RandomisationConfig, RandomisationRanges, sample_episode_params
@@ -100,5 +100,5 @@ def test_impossible_values_are_rejected_with_the_key_named():
                           ({"exo": {"name": "x", "cables": [cable]}}, "elbow"),
                           ({"exo": {"name": "x", "cables": [{"name": "c"}]}}, "missing configuration key 'sim.exo.cables")]:
         with pytest.raises(ConfigError, match=word):
-            physics_config(sim_section(changes))
-    physics_config(sim_section({"env": {"anything": 1}}))  # the environment's own section is not ours to check
+            physics_config(sim_changed(changes))
+    physics_config(sim_changed({"env": {"anything": 1}}))  # the environment's own section is not ours to check

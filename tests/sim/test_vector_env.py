@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
-from tests.shipped import shipped, shipped_config, sim_section
+from pipeline.config import shipped
+from tests.shipped import shipped_config, sim_changed
 from pipeline.errors import ConfigError
 from pipeline.sim.env_config import EnvConfig, SimParts, sim_parts
 from pipeline.sim.observation import ObservationConfig
@@ -220,7 +221,7 @@ def test_factory_reads_the_sim_section_of_params_yaml(refs, repo_root):
     for bad, word in [({"unknown_key": 1}, "unknown_key"), ({"assignment": "x"}, "assignment"),
                       ({"observation": {"mode": "x"}}, "mode"), ({"tremor_axes": "FOO"}, "FOO")]:
         with pytest.raises(ConfigError, match=word):
-            sim_parts(sim_section({"env": bad}))
+            sim_parts(sim_changed({"env": bad}))
 
 
 @pytest.mark.parametrize("mode", ["paper", "sensor"])
