@@ -16,7 +16,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 from pipeline.sim.anatomy import JointDynamics, sample_anatomy  # noqa: E402
-from pipeline.sim.env_config import sim_parts  # noqa: E402
+from pipeline.sim.env_config import sim_with  # noqa: E402
 from pipeline.sim.exo import CableExo, torques  # noqa: E402
 from pipeline.sim.randomisation import sample_episode_params  # noqa: E402
 from pipeline.sim.tremor import TremorGenerator, axis_mask  # noqa: E402
@@ -33,7 +33,7 @@ def main() -> None:
     args = parser.parse_args()
     n = args.n
     rng = np.random.default_rng(0)
-    physics = sim_parts(None).physics  # the shipped configuration (conf/)
+    physics = sim_with().physics  # the shipped configuration (conf/)
     nominal = physics.anatomy.matrices()
     exo = CableExo(physics.exo, physics.body.hand_length)
     dyn = JointDynamics(physics.dt, *nominal, n=n)

@@ -13,7 +13,7 @@ from pipeline.agent.config import TD7Config
 from pipeline.body import AnatomyConfig, BodyConfig
 from pipeline.config import from_conf, overlay, shipped
 from pipeline.evaluate.config import EvaluateConfig
-from pipeline.sim.env_config import EnvConfig, sim_parts
+from pipeline.sim.env_config import EnvConfig, sim_parts, sim_with
 from pipeline.sim.observation import ObservationConfig
 from pipeline.sim.physics import PhysicsConfig
 from pipeline.sim.randomisation import RandomisationConfig, RandomisationRanges
@@ -25,7 +25,7 @@ from pipeline.train.config import TrainConfig
 
 T = TypeVar("T")
 
-PHYSICS = sim_parts(None).physics
+PHYSICS = sim_with().physics
 I_NOMINAL, D_NOMINAL, K_NOMINAL = PHYSICS.anatomy.matrices()
 NOMINAL = (I_NOMINAL, D_NOMINAL, K_NOMINAL)
 MAX_TREMOR_TORQUE = np.asarray(PHYSICS.tremor.max_torque, dtype=float)  # N·m per axis

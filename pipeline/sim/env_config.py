@@ -100,16 +100,14 @@ def sim_with(changes: Any = None) -> SimParts:
     return sim_parts(overlay(shipped("sim"), changes), CONF_DIR)
 
 
-def sim_parts(sim_cfg: Any = None, source: str | Path = PARAMS_FILE) -> SimParts:
-    """Typed parts from the ``sim`` section: a dict (params.yaml ``sim``, complete), ``SimParts``, or
-    None (the section as ``conf/`` ships it).
+def sim_parts(sim_cfg: Any, source: str | Path = PARAMS_FILE) -> SimParts:
+    """Typed parts from the ``sim`` section: a dict (params.yaml's complete ``sim``) or ``SimParts``.
+    The section as ``conf/`` ships it is ``sim_with()``.
 
     Missing and unknown keys, wrong types and impossible values raise ConfigError naming ``source``.
     """
     if isinstance(sim_cfg, SimParts):
         return sim_cfg
-    if sim_cfg is None:
-        sim_cfg, source = shipped("sim"), CONF_DIR
     sim = dict(sim_cfg)
     env = sim.get("env")
     try:

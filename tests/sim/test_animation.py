@@ -19,14 +19,14 @@ from pipeline.sim.baselines import make_controller
 from pipeline.sim.bullet import cable_colours, fit_camera
 from pipeline.sim.exo import CableExo
 from pipeline.sim.references import load_references, make_reference_parquet
-from pipeline.sim.env_config import sim_parts
+from pipeline.sim.env_config import sim_with
 
 FRAMES = 12  # the default animation has 80; size is checked per frame
 
 
 @pytest.fixture(scope="module")
 def sim():
-    return sim_for("oracle", sim_parts(None))
+    return sim_for("oracle", sim_with())
 
 
 @pytest.fixture(scope="module")
