@@ -5,11 +5,14 @@ Every map is a small object with one interface::
     class ActionMap(Protocol):
         size: int                                                  # the policy's action size
         def command(self, actions, env) -> np.ndarray              # [N, size] -> cable command [N, n]
+        def policy_action(self, command, env) -> np.ndarray        # cable command [N, n] -> [N, size]
 
 The command is one value per cable, a ∈ [−1, 1] (clipped by the actuators), which the plant
 delivers as F = (a + 1)/2 · F_max · precision (``pipeline.sim.plant``). ``env`` is the batched
 environment: a map reads its public, non-privileged attributes only, as a controller does
-(``pipeline.sim.baselines``). ``make_action_map`` picks the map of ``sim.env``:
+(``pipeline.sim.baselines``). ``policy_action`` goes the other way: the policy's action that asks for
+a given cable command, e.g. a teacher's (``pipeline.train.run.make_teacher``). ``make_action_map``
+picks the map of ``sim.env``:
 
 - ``CableForces`` (``action: force``, the paper's): a ∈ [−1, 1]ⁿ, one per cable, is the command.
 - ``JointTorques`` (``action: torque``, ours): a ∈ [−1, 1]⁷ are joint torques a_j·(max tremor
@@ -44,6 +47,8 @@ class ActionMap(Protocol):
 
     def command(self, actions: np.ndarray, env: Any) -> np.ndarray: ...
 
+    def policy_action(self, command: np.ndarray, env: Any) -> np.ndarray: ...
+
 
 class CableForces:
     """``action: force``: the action is the cable command."""
@@ -53,6 +58,9 @@ class CableForces:
 
     def command(self, actions: np.ndarray, env: Any) -> np.ndarray:
         return actions
+
+    def policy_action(self, command: np.ndarray, env: Any) -> np.ndarray:
+        return command
 
 
 class JointTorques:
@@ -71,6 +79,14 @@ class JointTorques:
         f = allocate_forces(env.exo.torque_matrix(env.device_pose()), target, self.tremor_mask, self.f_max,
                             iterations=self.iterations, axis_weights=self.axis_weights)
         return forces_to_actions(f, self.f_max)
+
+    def policy_action(self, command: np.ndarray, env: Any) -> np.ndarray:
+        """The torque action a_j = τ_j/τ_max,j (clipped, 0 off the tremor axes) of the nominal torque
+        τ = M·F that the cable command's forces F = (a + 1)/2 · F_max exert at the pose the device knows."""
+        forces = 0.5 * (np.clip(np.asarray(command, dtype=float), -1.0, 1.0) + 1.0) * self.f_max
+        torque = (env.exo.torque_matrix(env.device_pose()) @ forces[:, :, None])[:, :, 0]
+        scale = np.where(self.tremor_mask, self.torque_scale, np.inf)
+        return np.clip(torque / scale, -1.0, 1.0).astype(np.float32)
 
 
 class ShadowBaseline:
@@ -95,6 +111,10 @@ class Residual:
 
     def command(self, actions: np.ndarray, env: Any) -> np.ndarray:
         return self.base.act(env) + self.authority * np.asarray(actions, dtype=np.float32)
+
+    def policy_action(self, command: np.ndarray, env: Any) -> np.ndarray:
+        raise NotImplementedError("a residual's action depends on its shadow baseline's of the same step, "
+                                  "which advances once per step: no teacher can label it")
 
 
 def residual_authority(cfg: EnvConfig, peak_torque: np.ndarray, tremor_mask: np.ndarray) -> float:

@@ -134,13 +134,17 @@ class TrainingParams:
 def training_params(params: dict[str, Any], source: str | Path = "params.yaml") -> TrainingParams:
     """``TrainingParams`` from the whole params.yaml ``params``; ConfigError naming ``source`` for a
     missing, unknown or impossible value."""
-    return TrainingParams(
+    p = TrainingParams(
         train=train_config(params, source),
         agent=typed(TD7Config, section(params, "agent", source), source, "agent"),
         sim=sim_parts(section(params, "sim", source), source),
         data_subjects=[str(s) for s in section(params, "data.subjects", source)],
         source=str(source),
     )
+    if p.train.teacher != "none" and p.sim.env.residual != "none":
+        raise ConfigError(source, f"train.teacher {p.train.teacher!r} cannot label a residual policy's actions "
+                          f"(sim.env.residual {p.sim.env.residual!r}): set train.teacher=none")
+    return p
 
 
 def training_subjects(p: TrainingParams, root: Path = Path(".")) -> list[str]:

@@ -115,13 +115,26 @@ def member_sim(sim: SimParts, member: Member) -> SimParts:
     return dataclasses.replace(sim, physics=dataclasses.replace(sim.physics, tremor=tremor))
 
 
+class PolicyActionTeacher:
+    """A baseline whose cable commands are given in the policy's action space (the environment's
+    action map's ``policy_action``: the same with cable-force actions, joint torques with ``torque``)."""
+
+    def __init__(self, baseline: Any):
+        self.baseline = baseline
+
+    def act(self, obs: np.ndarray, env: Any) -> np.ndarray:
+        return env.actions.policy_action(self.baseline.act(obs, env), env)
+
+
 def make_teacher(name: str, env: Any, drift_weight: float = 0.0) -> Any:
     """The baseline ``name`` (``train.teacher``; ``baseline``: the observation mode's own) for the
-    agent's ``Teacher`` interface, on a member's (unwrapped) environment."""
+    agent's ``Teacher`` interface, on a member's (unwrapped) environment, acting in the policy's
+    action space."""
     env = env.unwrapped
     name = BASELINE_OF_MODE[env.config.observation.mode] if name == "baseline" else name
     kw = {"drift_weight": drift_weight} if drift_weight and name in ("oracle", "predictive") else {}
-    return make_controller(name, env, **kw)
+    baseline = make_controller(name, env, **kw)
+    return baseline if env.config.action == "force" else PolicyActionTeacher(baseline)
 
 
 @dataclass
