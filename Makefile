@@ -17,10 +17,11 @@ export PATH := $(CURDIR)/$(VENV)/bin:$(PATH)
 
 venv: $(STAMP)
 
+# --no-compile: Python compiles the modules it imports on first use, not all of torch's at install (half the install time)
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -c constraints.txt -e '.[test,bench]'
+	$(BIN)/python -m pip install -q --no-compile -c constraints.txt -e '.[test,bench]'
 	touch $(STAMP)
 
 repro: $(STAMP)

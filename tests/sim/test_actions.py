@@ -43,3 +43,27 @@ def test_a_zero_residual_reproduces_its_shadow_baseline_exactly(refs, base, mode
         np.testing.assert_array_equal(info_r["forces"], info["forces"])
         peak = max(peak, info["forces"].max())
     assert peak > 0.0  # the baseline acted
+
+
+def test_a_cable_command_maps_back_to_the_policy_action_that_asks_for_it(refs):
+    """``policy_action`` inverts ``command``: the identity for cable forces; for joint torques, the
+    nominal torque of the allocated forces, which is the torque asked for where it is feasible."""
+    forces = make_vector_env(refs, {"env": {}}, 3, case="SAA-EFE")
+    forces.reset(seed=1)
+    command = np.linspace(-1.0, 1.0, 21).reshape(3, 7).astype(np.float32)
+    np.testing.assert_array_equal(forces.actions.policy_action(command, forces), command)
+
+    env = make_vector_env(refs, {"env": {"action": "torque"}}, 3, case="SAA-EFE")
+    env.reset(seed=1)
+    wanted = np.zeros((3, 7), np.float32)
+    wanted[:, [1, 3]] = [[0.05, -0.05], [-0.05, 0.05], [0.05, 0.05]]  # SAA, EFE: small torques, feasible
+    back = env.actions.policy_action(env.actions.command(wanted, env), env)
+    np.testing.assert_allclose(back[:, [1, 3]], wanted[:, [1, 3]], atol=0.01)
+    assert np.all(back[:, [0, 2, 4, 5, 6]] == 0.0)  # off the tremor axes the action is ignored, and 0
+
+
+def test_no_teacher_can_label_a_residual_action(refs):
+    env = make_vector_env(refs, {"env": {"residual": "baseline"}}, 2, case="SAA-EFE")
+    env.reset(seed=1)
+    with pytest.raises(NotImplementedError, match="shadow baseline"):
+        env.actions.policy_action(np.zeros((2, 7), np.float32), env)

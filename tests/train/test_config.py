@@ -85,3 +85,12 @@ def test_subjects_are_a_list_of_names_or_auto(subjects):
 
 def test_the_presets_resolve_their_references():
     assert compose(["experiment=patient"])["train"]["subjects"] == compose(["experiment=wrist_patient"])["train"]["subjects"] == "auto"
+
+
+def test_a_teacher_with_a_residual_policy_is_refused():
+    params = compose(["sim.env.residual=baseline"])
+    assert params["train"]["teacher"] != "none"
+    with pytest.raises(ConfigError, match="x.yaml: train.teacher 'oracle' cannot label a residual"):
+        training_params(params, "x.yaml")
+    params["train"]["teacher"] = "none"
+    assert training_params(params, "x.yaml").sim.env.residual == "baseline"
