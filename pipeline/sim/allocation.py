@@ -8,6 +8,8 @@ while keeping the torque on the other joints and the effort small.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from pipeline.arm import N_JOINTS
@@ -67,10 +69,19 @@ def allocate_forces(
     upper = 1.0 / d
     step = 1.0 / np.linalg.eigvalsh(h)[:, -1:]  # [N, 1]
     v = y = np.zeros_like(g)
-    t = 1.0
-    for _ in range(iterations):
-        v_new = np.clip(y - step * ((h @ y[:, :, None])[:, :, 0] - g), 0.0, upper)
-        t_new = 0.5 * (1.0 + np.sqrt(1.0 + 4.0 * t * t))
-        y = v_new + ((t - 1.0) / t_new) * (v_new - v)
-        v, t = v_new, t_new
+    for momentum in _fista_momenta(iterations):
+        v_new = np.minimum(np.maximum(y - step * ((h @ y[:, :, None])[:, :, 0] - g), 0.0), upper)
+        y = v_new + momentum * (v_new - v)
+        v = v_new
     return v * d * f_max
+
+
+@functools.cache
+def _fista_momenta(iterations: int) -> tuple[float, ...]:
+    """FISTA's momentum coefficients (t_k − 1)/t_{k+1}, t_1 = 1, t_{k+1} = (1 + √(1 + 4 t_k²))/2."""
+    momenta, t = [], 1.0
+    for _ in range(iterations):
+        t_new = 0.5 * (1.0 + np.sqrt(1.0 + 4.0 * t * t))
+        momenta.append((t - 1.0) / t_new)
+        t = t_new
+    return tuple(momenta)
