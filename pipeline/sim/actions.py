@@ -37,7 +37,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from pipeline.arm import N_JOINTS
-from pipeline.sim.allocation import allocate_forces, forces_to_actions
+from pipeline.sim.allocation import actions_to_forces, allocate_forces, forces_to_actions
 from pipeline.sim.baselines import make_controller
 from pipeline.sim.env_config import EnvConfig
 
@@ -83,7 +83,7 @@ class JointTorques:
     def policy_action(self, command: np.ndarray, env: Any) -> np.ndarray:
         """The torque action a_j = τ_j/τ_max,j (clipped, 0 off the tremor axes) of the nominal torque
         τ = M·F that the cable command's forces F = (a + 1)/2 · F_max exert at the pose the device knows."""
-        forces = 0.5 * (np.clip(np.asarray(command, dtype=float), -1.0, 1.0) + 1.0) * self.f_max
+        forces = actions_to_forces(command, self.f_max)
         torque = (env.exo.torque_matrix(env.device_pose()) @ forces[:, :, None])[:, :, 0]
         scale = np.where(self.tremor_mask, self.torque_scale, np.inf)
         return np.clip(torque / scale, -1.0, 1.0).astype(np.float32)

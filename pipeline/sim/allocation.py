@@ -15,6 +15,12 @@ import numpy as np
 from pipeline.arm import N_JOINTS
 
 
+def actions_to_forces(actions: np.ndarray, f_max: np.ndarray) -> np.ndarray:
+    """Forces [N, n] N that the commands ``actions`` ∈ [−1, 1] ask for (clipped): (a + 1)/2 · F_max."""
+    u = (np.asarray(actions, dtype=float) + 1.0) * 0.5
+    return np.minimum(np.maximum(u, 0.0, out=u), 1.0, out=u) * f_max
+
+
 def forces_to_actions(forces: np.ndarray, f_max: np.ndarray) -> np.ndarray:
     """Actions ∈ [−1, 1] that command ``forces`` [N, n] N."""
     return np.clip(2.0 * forces / f_max - 1.0, -1.0, 1.0).astype(np.float32)

@@ -76,7 +76,7 @@ from gymnasium.vector.utils import batch_space
 
 from pipeline.arm import N_JOINTS
 from pipeline.sim.actions import make_action_map, residual_authority
-from pipeline.sim.allocation import tremor_axis_weights
+from pipeline.sim.allocation import actions_to_forces, tremor_axis_weights
 from pipeline.sim.autoreset import make_autoreset
 from pipeline.sim.env_config import ASSIGNMENTS, EnvConfig, SimParts, sim_with
 from pipeline.sim.exo import CableExo
@@ -267,8 +267,7 @@ class TremorExoVectorEnv(VectorEnv):
         residual the command is ``residual_actions(a)``, which this does not apply)."""
         if self.torque_actions:
             actions = self.force_actions(actions)
-        u = (np.asarray(actions, dtype=float) + 1.0) * 0.5
-        return np.minimum(np.maximum(u, 0.0, out=u), 1.0, out=u) * self.f_max
+        return actions_to_forces(actions, self.f_max)
 
     def force_actions(self, torque_actions: np.ndarray) -> np.ndarray:
         """Cable-force actions [N, n] ∈ [−1, 1] for joint-torque actions [N, 7] (``action: torque``,

@@ -38,6 +38,7 @@ from tqdm import tqdm
 
 from pipeline.agent import TD7, TD7Config, Trained, Trainer
 from pipeline.errors import ConfigError
+from pipeline.sim.actions import CableForces
 from pipeline.sim.baselines import BASELINE_OF_MODE, make_controller
 from pipeline.sim.env_config import SimParts
 from pipeline.sim.references import Reference, load_references, movement_groups
@@ -134,7 +135,7 @@ def make_teacher(name: str, env: Any, drift_weight: float = 0.0) -> Any:
     name = BASELINE_OF_MODE[env.config.observation.mode] if name == "baseline" else name
     kw = {"drift_weight": drift_weight} if drift_weight and name in ("oracle", "predictive") else {}
     baseline = make_controller(name, env, **kw)
-    return baseline if env.config.action == "force" else PolicyActionTeacher(baseline)
+    return baseline if isinstance(env.actions, CableForces) else PolicyActionTeacher(baseline)
 
 
 @dataclass
